@@ -1,0 +1,31 @@
+"""Exceptions a user of tactgp can cause, each naming the bad value.
+
+Every error a user can trigger (a tensor, a config value, a scene file) is raised as one
+of these, with a message that names the value and says what would be valid.
+"""
+
+from __future__ import annotations
+
+
+class TactgpError(Exception):
+    """Base class of tactgp's own errors."""
+
+
+class InvalidInputError(TactgpError, ValueError):
+    """A tensor or argument has the wrong shape, type, or contains NaN/inf."""
+
+
+class ConfigError(TactgpError, ValueError):
+    """A configuration value is unknown or out of range."""
+
+
+class SceneError(TactgpError, ValueError):
+    """A scene is invalid: unknown object, outside the workspace, overlapping, unreachable."""
+
+
+class RobotError(TactgpError, RuntimeError):
+    """The robot cannot do what was asked (unreachable target, IK failure, failed grasp)."""
+
+
+class PhysicsDivergenceError(RobotError):
+    """The simulation diverged (MuJoCo warning, NaN/inf in the state); no data is returned."""

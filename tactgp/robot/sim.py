@@ -1,0 +1,130 @@
+"""The physics stepping loop shared by every action, and the tool-driver protocol.
+
+Every action steps the simulation through :class:`Sim`, which checks after each step
+that the physics has not diverged (MuJoCo warnings, NaN or inf in the state) and raises
+:class:`tactgp.errors.PhysicsDivergenceError` rather than letting a diverged state turn
+into data.
+
+Actions move the gripper's mounting frame (the "wrist": the arm's flange) through a
+:class:`ToolDriver`. The full robot drives it with the arm's joints (inverse kinematics,
+position servos); tests of the gripper alone may use :class:`MocapToolDriver`, which
+moves a mocap body welded to the wrist. Units: SI; quaternions (w, x, y, z).
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import mujoco
+import numpy as np
+
+from tactgp.errors import PhysicsDivergenceError
+
+# Warnings that mean the simulation can no longer be trusted.
+_DIVERGENCE_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_CONTACTFULL,
+    mujoco.mjtWarning.mjWARN_CNSTRFULL,
+)
+
+
+class Sim:
+    """A MuJoCo model and its data, stepped with divergence checks.
+
+    Args:
+        model: the compiled model.
+        data: its data; a new one is made when omitted.
+    """
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData | None = None) -> None:
+        self.model = model
+        self.data = data if data is not None else mujoco.MjData(model)
+
+    @property
+    def time(self) -> float:
+        """Simulated time (s)."""
+        return float(self.data.time)
+
+    @property
+    def timestep(self) -> float:
+        return float(self.model.opt.timestep)
+
+    def forward(self) -> None:
+        """Recompute positions, sensors and contacts without advancing time."""
+        mujoco.mj_forward(self.model, self.data)
+        self.check()
+
+    def step(self, nsteps: int = 1) -> None:
+        """Advance ``nsteps`` physics steps; raise if the state diverges."""
+        for _ in range(nsteps):
+            mujoco.mj_step(self.model, self.data)
+        self.check()
+
+    def check(self) -> None:
+        """Raise :class:`PhysicsDivergenceError` on a divergence warning or non-finite state."""
+        for w in _DIVERGENCE_WARNINGS:
+            if self.data.warning[w].number > 0:
+                name = mujoco.mjtWarning(w).name
+                self.data.warning[w].number = 0
+                raise PhysicsDivergenceError(
+                    f"MuJoCo reported {name} at t = {self.time:.4f} s: the simulation "
+                    "diverged; no data is returned from this action"
+                )
+        for field_name in ("qpos", "qvel", "sensordata"):
+            arr = getattr(self.data, field_name)
+            if arr.size and not np.all(np.isfinite(arr)):
+                raise PhysicsDivergenceError(
+                    f"non-finite {field_name} at t = {self.time:.4f} s: the simulation "
+                    "diverged; no data is returned from this action"
+                )
+
+
+class ToolDriver(Protocol):
+    """Moves the wrist (gripper mounting frame) of a robot in a :class:`Sim`.
+
+    Actions interpolate straight-line paths themselves and call :meth:`set_target` at
+    every control tick; the driver turns the target into actuator commands.
+    """
+
+    sim: Sim
+
+    def reset(self, position: np.ndarray, quat: np.ndarray) -> None:
+        """Place the wrist at the pose at once (no dynamics), e.g. between actions."""
+
+    def set_target(self, position: np.ndarray, quat: np.ndarray) -> None:
+        """Command the wrist towards the pose; takes effect on the following steps."""
+
+    def pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """The wrist's current (position `3`, quaternion `4`) in the world frame."""
+
+
+class MocapToolDriver:
+    """Drives a mocap body; the wrist body is welded to it in the model.
+
+    Args:
+        sim: the simulation.
+        mocap_body: name of the mocap body.
+        wrist_body: name of the wrist body whose pose :meth:`pose` reports.
+    """
+
+    def __init__(self, sim: Sim, mocap_body: str, wrist_body: str) -> None:
+        self.sim = sim
+        bid = sim.model.body(mocap_body).id
+        self._mocap_id = int(sim.model.body_mocapid[bid])
+        if self._mocap_id < 0:
+            raise ValueError(f"body {mocap_body!r} is not a mocap body")
+        self._wrist_id = sim.model.body(wrist_body).id
+
+    def reset(self, position: np.ndarray, quat: np.ndarray) -> None:
+        self.set_target(position, quat)
+        self.sim.forward()
+
+    def set_target(self, position: np.ndarray, quat: np.ndarray) -> None:
+        self.sim.data.mocap_pos[self._mocap_id] = np.asarray(position, dtype=float)
+        self.sim.data.mocap_quat[self._mocap_id] = np.asarray(quat, dtype=float)
+
+    def pose(self) -> tuple[np.ndarray, np.ndarray]:
+        d = self.sim.data
+        return d.xpos[self._wrist_id].copy(), d.xquat[self._wrist_id].copy()
