@@ -68,3 +68,21 @@ class ActionSignals:
     phases: dict[str, tuple[int, int]] = field(default_factory=dict)
     events: dict[str, Any] = field(default_factory=dict)
     world_forces: np.ndarray | None = None
+
+
+@dataclass
+class ObjectEstimate:
+    """Where an object is believed to lie: localisation's output, the actions' input.
+
+    Attributes:
+        centre: `3` centre of the object's bounding box (world frame, m); the object sits
+            on the table at (centre[0], centre[1]).
+        size: `3` (l, d, h): length >= width, and height (m).
+        yaw: angle of the long (l) edge from +X, in [0, pi) (rad).
+        points: `n x 3` the tactile points of its cluster, when it came from localisation.
+    """
+
+    centre: np.ndarray
+    size: np.ndarray
+    yaw: float
+    points: np.ndarray | None = None
