@@ -30,6 +30,8 @@ class ProbeSignals:
         time: `T` sample times (s); empty for the geometric probe.
         forces: `T x 3` finger A's force in its sensor frame (N); empty for geometric.
         mode: "dynamic" or "geometric".
+        contact_object: name of the object whose geom finger A touched (read from the
+            simulator's contacts, for evaluation only: the NMI of E1's clustering), or None.
     """
 
     start: np.ndarray
@@ -40,6 +42,7 @@ class ProbeSignals:
     time: np.ndarray = field(default_factory=lambda: np.zeros(0))
     forces: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     mode: str = "dynamic"
+    contact_object: str | None = None
 
 
 @dataclass
