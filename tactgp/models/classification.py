@@ -1,0 +1,496 @@
+"""GP classifiers: the observation models of active touch object learning.
+
+Kaboli et al. (Autonomous Robots 2018), §6 (ATOL, Algorithm 2) and §7 (ATOR), model each
+tactile property (stiffness, texture, centre of mass) with a one-vs-all (OVA) Gaussian
+process classifier: one binary GPC per object, class ``c``'s targets ``+1`` for ``c`` and
+``-1`` otherwise, RBF kernel on standardised features, and class probabilities
+``p(o | s)`` the binary "positive" probabilities normalised to sum to one. Target search
+(§7.3) uses the same with two classes (target vs non-target).
+
+:class:`OneVsAllGPC` implements that model with a batched Laplace approximation written
+in torch, because ATOL refits it tens of thousands of times (~45 samples x 15 features x
+5 classes). :class:`DirichletGPC` is the alternative of Milios et al. (NeurIPS 2018):
+GP regression on Dirichlet-transformed labels, gpytorch's
+``DirichletClassificationLikelihood`` with a batched exact GP.
+
+Both show scikit-learn's face: ``fit(X, y) -> self``, ``predict_proba(X)``,
+``predict(X)``, ``classes_``. Probabilities are float64 torch tensors (the acquisition
+layer consumes them in torch); labels (``classes_``, ``predict``) are numpy arrays,
+since they may be strings.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import gpytorch
+import numpy as np
+import torch
+from gpytorch.distributions import MultivariateNormal
+from gpytorch.kernels import RBFKernel, ScaleKernel
+from gpytorch.likelihoods import DirichletClassificationLikelihood
+from gpytorch.means import ConstantMean
+from gpytorch.mlls import ExactMarginalLogLikelihood
+from gpytorch.models import ExactGP
+
+from tactgp._validation import as_tensor, check_finite, check_ndim
+from tactgp.errors import ConfigError, InvalidInputError
+from tactgp.models._kernels import squared_distances
+
+CLASSIFIER_MODES = ("mle", "fixed")
+DIRICHLET_PROBABILITIES = ("sample", "moment")
+
+#: Default Laplace grid of :class:`OneVsAllGPC`: lengthscales as multiples of
+#: ``sqrt(d)`` (the typical distance between standardised feature vectors scales so),
+#: signal variances ``sf^2`` as given (1 is scikit-learn's fixed value). 4 x 3 = 12 points
+#: per class; on 30 synthetic 45 x 15 x 5 problems it was as accurate as a 9 x 4 grid at a
+#: third of the cost.
+DEFAULT_LENGTHSCALE_FACTORS: tuple[float, ...] = (0.35, 0.7, 1.4, 2.8)
+DEFAULT_OUTPUTSCALES: tuple[float, ...] = (1.0, 8.0, 64.0)
+
+
+def _check_features(X: Any, name: str = "X") -> torch.Tensor:
+    Xt = check_finite(as_tensor(X, name), name)
+    if Xt.ndim == 1:
+        Xt = Xt.unsqueeze(-1)
+    return check_ndim(Xt, name, (2,))
+
+
+def _check_labels(X: torch.Tensor, y: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Labels as ``(classes_, codes)``; at least two classes, one label per row of X."""
+    ya = np.asarray(y)
+    if ya.ndim == 2 and ya.shape[-1] == 1:
+        ya = ya[:, 0]
+    if ya.ndim != 1:
+        raise InvalidInputError(f"y must be one label per sample, got shape {ya.shape}")
+    if ya.shape[0] != X.shape[0]:
+        raise InvalidInputError(
+            f"X and y must have the same number of rows: X has {X.shape[0]}, "
+            f"y has {ya.shape[0]}"
+        )
+    if ya.dtype.kind == "f":
+        bad = ~np.isfinite(ya)
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise InvalidInputError(f"y must be finite, but y[{i}] = {ya[i]}")
+    if ya.dtype.kind == "O":
+        try:
+            ya = ya.astype(str)
+        except (TypeError, ValueError):
+            raise InvalidInputError("y must hold ints or strings") from None
+    classes, codes = np.unique(ya, return_inverse=True)
+    if classes.size < 2:
+        raise InvalidInputError(
+            f"y must hold at least two classes, got only {classes.tolist()!r} "
+            f"({ya.shape[0]} samples)"
+        )
+    return classes, codes
+
+
+def _per_class(value: Any, name: str, n_classes: int) -> torch.Tensor:
+    """A positive float or a length-``n_classes`` sequence as a `C` tensor."""
+    try:
+        t = torch.as_tensor(np.asarray(value, dtype=np.float64))
+    except (TypeError, ValueError):
+        raise InvalidInputError(f"{name} must be a positive number, got {value!r}") from None
+    if t.ndim == 0:
+        t = t.expand(n_classes).clone()
+    if t.shape != (n_classes,) or not bool(torch.all(torch.isfinite(t) & (t > 0))):
+        raise InvalidInputError(
+            f"{name} must be a positive number or {n_classes} positive numbers (one per "
+            f"class), got {value!r}"
+        )
+    return t
+
+
+def _positive_grid(values: Sequence[float], name: str) -> torch.Tensor:
+    t = torch.as_tensor(np.asarray(values, dtype=np.float64))
+    if t.ndim != 1 or t.numel() == 0 or not bool(torch.all(torch.isfinite(t) & (t > 0))):
+        raise ConfigError(f"{name} must be a non-empty list of positive numbers, got {values!r}")
+    return t
+
+
+class OneVsAllGPC:
+    """One-vs-all GP classifier with a batched Laplace approximation.
+
+    For each class ``c`` a binary GP ``f_c`` with the RBF kernel
+    ``sf_c^2 exp(-|a - b|^2 / (2 l_c^2))`` on the standardised features and the logistic
+    likelihood ``p(t | f) = sigmoid(t f)``, ``t = +1`` for ``c`` and ``-1`` otherwise.
+    The posterior mode is found by Newton's method (Rasmussen & Williams 2006, Alg. 3.1,
+    with step halving whenever the objective would fall), for all classes and all
+    hyperparameter candidates at once: one batch of `n x n` Cholesky factors per
+    iteration. Prediction follows Alg. 3.2: latent mean and variance at the test point,
+    then MacKay's probit approximation
+    ``pi_c = sigmoid(mu / sqrt(1 + pi var / 8))``; the class probabilities are the
+    ``pi_c`` divided by their sum (the paper's normalisation of the binary outputs).
+
+    Hyperparameters:
+
+    * ``"mle"`` (default): for each class independently (as scikit-learn's one-vs-rest
+      does), the grid point ``(l, sf^2)`` of largest Laplace approximate log marginal
+      likelihood ``log q(y | X)`` (R&W Eq. 3.32). The grid is
+      ``lengthscale_factors x sqrt(d)`` by ``outputscales``; a grid instead of gradient
+      steps because one batched pass is cheaper than a few sequential ones at this size.
+    * ``"fixed"``: ``lengthscale`` and ``outputscale`` (a float, or one per class in the
+      order of ``classes_``). To warm-start a refit on a grown training set at a fraction
+      of the cost, pass the previous fit's ``lengthscale_`` and ``outputscale_``.
+
+    Args:
+        hyperparameters: ``"mle"`` or ``"fixed"``.
+        lengthscale: ``l`` (standardised-feature units) for ``"fixed"``.
+        outputscale: ``sf^2`` for ``"fixed"``.
+        lengthscale_factors: grid of ``l / sqrt(d)`` for ``"mle"``.
+        outputscales: grid of ``sf^2`` for ``"mle"``.
+        max_newton_iter: cap on Newton iterations.
+        tol: convergence threshold on the change of the Laplace objective.
+
+    Attributes (after ``fit``):
+        classes_: `N` sorted labels.
+        lengthscale_: `N` chosen lengthscales; outputscale_: `N` chosen ``sf^2``.
+        log_marginal_likelihood_: `N` Laplace log marginal likelihoods.
+        feature_mean_, feature_std_: `d` standardisation of the features.
+
+    Example:
+        >>> X = torch.randn(45, 15, dtype=torch.float64)
+        >>> y = torch.arange(45) % 5
+        >>> clf = OneVsAllGPC().fit(X, y)
+        >>> clf.predict_proba(X[:3]).shape
+        torch.Size([3, 5])
+    """
+
+    def __init__(
+        self,
+        *,
+        hyperparameters: str = "mle",
+        lengthscale: float | Sequence[float] | None = None,
+        outputscale: float | Sequence[float] | None = None,
+        lengthscale_factors: Sequence[float] = DEFAULT_LENGTHSCALE_FACTORS,
+        outputscales: Sequence[float] = DEFAULT_OUTPUTSCALES,
+        max_newton_iter: int = 50,
+        tol: float = 1e-8,
+    ) -> None:
+        if hyperparameters not in CLASSIFIER_MODES:
+            raise ConfigError(
+                f"unknown hyperparameters {hyperparameters!r}; valid options: "
+                f"{', '.join(CLASSIFIER_MODES)}"
+            )
+        if hyperparameters == "fixed" and (lengthscale is None or outputscale is None):
+            missing = [k for k, v in (("lengthscale", lengthscale), ("outputscale", outputscale))
+                       if v is None]
+            raise ConfigError(f"hyperparameters='fixed' needs {', '.join(missing)}")
+        self.hyperparameters = hyperparameters
+        self.lengthscale = lengthscale
+        self.outputscale = outputscale
+        self.lengthscale_factors = _positive_grid(lengthscale_factors, "lengthscale_factors")
+        self.outputscales = _positive_grid(outputscales, "outputscales")
+        self.max_newton_iter = int(max_newton_iter)
+        self.tol = float(tol)
+
+    # ------------------------------------------------------------------ fitting
+    def _standardise(self, X: torch.Tensor) -> torch.Tensor:
+        return (X - self.feature_mean_) / self.feature_std_
+
+    def fit(self, X: Any, y: Any) -> OneVsAllGPC:
+        """Fit the N binary GPs.
+
+        Args:
+            X: `n x d` features.
+            y: `n` labels (ints or strings), at least two distinct.
+
+        Returns:
+            ``self``.
+        """
+        Xt = _check_features(X)
+        classes, codes = _check_labels(Xt, y)
+        C, d = classes.size, Xt.shape[-1]
+        self.classes_ = classes
+        self.feature_mean_ = Xt.mean(0)
+        std = Xt.std(0, correction=0)
+        # A constant feature carries no information; dividing by 1 keeps it at 0.
+        self.feature_std_ = torch.where(std > 0, std, torch.ones_like(std))
+        Z = self._standardise(Xt)
+        codes_t = torch.as_tensor(codes)
+        t = torch.where(
+            codes_t.unsqueeze(0) == torch.arange(C).unsqueeze(-1), 1.0, -1.0
+        ).to(torch.float64)  # `C x n`
+
+        if self.hyperparameters == "fixed":
+            ls = _per_class(self.lengthscale, "lengthscale", C).unsqueeze(0)  # 1 x C
+            sf2 = _per_class(self.outputscale, "outputscale", C).unsqueeze(0)
+        else:
+            ls_g, sf2_g = torch.meshgrid(
+                self.lengthscale_factors * math.sqrt(d), self.outputscales, indexing="ij"
+            )
+            ls = ls_g.reshape(-1, 1).expand(-1, C)  # G x C
+            sf2 = sf2_g.reshape(-1, 1).expand(-1, C)
+        D = squared_distances(Z, Z)
+        K = sf2[..., None, None] * torch.exp(-0.5 * D / ls[..., None, None] ** 2)
+        state = self._laplace(K, t)
+        best = torch.argmax(state["lml"], dim=0)  # C
+        cols = torch.arange(C)
+        self.lengthscale_ = ls[best, cols].clone()
+        self.outputscale_ = sf2[best, cols].clone()
+        self.log_marginal_likelihood_ = state["lml"][best, cols].clone()
+        self._grad = state["grad"][best, cols]  # C x n
+        self._sW = state["sW"][best, cols]
+        self._L = state["L"][best, cols]  # C x n x n
+        self._Z = Z
+        return self
+
+    def _laplace(self, K: torch.Tensor, t: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Newton iterations of R&W Alg. 3.1 on a batch of binary problems.
+
+        Args:
+            K: `G x C x n x n` prior covariances.
+            t: `C x n` targets in {-1, +1}.
+
+        Returns:
+            dict of the mode's quantities: ``lml`` `G x C`, ``grad`` (d log p / df)
+            `G x C x n`, ``sW`` (sqrt of W) `G x C x n`, ``L`` (Cholesky of
+            ``I + sW K sW``) `G x C x n x n`.
+        """
+        batch, n = K.shape[:-2], K.shape[-1]
+        tb = t.expand(*batch, n)
+        eye = torch.eye(n, dtype=K.dtype)
+        target01 = (tb + 1) / 2
+
+        def objective(a: torch.Tensor, f: torch.Tensor) -> torch.Tensor:
+            # Psi = -a^T f / 2 + sum log sigmoid(t f)  (R&W Eq. 3.12 with f = K a)
+            return -0.5 * (a * f).sum(-1) + torch.nn.functional.logsigmoid(tb * f).sum(-1)
+
+        def at_mode(f: torch.Tensor) -> tuple[torch.Tensor, ...]:
+            pi = torch.sigmoid(f)
+            W = pi * (1 - pi)
+            sW = W.sqrt()
+            # B = I + sW K sW has eigenvalues >= 1: always PD, no error check needed.
+            L = torch.linalg.cholesky_ex(eye + sW.unsqueeze(-1) * K * sW.unsqueeze(-2))[0]
+            return W, sW, L, target01 - pi
+
+        a = torch.zeros(*batch, n, dtype=K.dtype)
+        f = torch.zeros_like(a)
+        psi = objective(a, f)
+        for _ in range(self.max_newton_iter):
+            W, sW, L, grad = at_mode(f)
+            b = W * f + grad
+            c = torch.linalg.solve_triangular(
+                L, (sW * (K @ b.unsqueeze(-1)).squeeze(-1)).unsqueeze(-1), upper=False
+            )
+            a_new = b - sW * torch.linalg.solve_triangular(
+                L.transpose(-1, -2), c, upper=True
+            ).squeeze(-1)
+            f_new = (K @ a_new.unsqueeze(-1)).squeeze(-1)
+            psi_new = objective(a_new, f_new)
+            # Step halving where the full Newton step overshoots (large sf^2).
+            for _ in range(10):
+                worse = psi_new < psi - self.tol
+                if not bool(worse.any()):
+                    break
+                a_new = torch.where(worse.unsqueeze(-1), 0.5 * (a + a_new), a_new)
+                f_new = (K @ a_new.unsqueeze(-1)).squeeze(-1)
+                psi_new = objective(a_new, f_new)
+            converged = bool(((psi_new - psi).abs() < self.tol).all())
+            a, f, psi = a_new, f_new, psi_new
+            if converged:
+                break
+        W, sW, L, grad = at_mode(f)
+        lml = psi - torch.log(torch.diagonal(L, dim1=-2, dim2=-1)).sum(-1)
+        return {"lml": lml, "grad": grad, "sW": sW, "L": L}
+
+    # --------------------------------------------------------------- prediction
+    def _check_fitted(self) -> None:
+        if not hasattr(self, "classes_"):
+            raise InvalidInputError(f"{type(self).__name__} is not fitted: call fit(X, y)")
+
+    def positive_proba(self, X: Any) -> torch.Tensor:
+        """The N binary "positive" probabilities before normalisation.
+
+        Args:
+            X: `m x d` features.
+
+        Returns:
+            `m x N` probabilities ``pi_c(x)``, each in (0, 1).
+        """
+        self._check_fitted()
+        Xt = _check_features(X)
+        if Xt.shape[-1] != self._Z.shape[-1]:
+            raise InvalidInputError(
+                f"X must have {self._Z.shape[-1]} features like the training data, got "
+                f"shape {tuple(Xt.shape)}"
+            )
+        Zs = self._standardise(Xt)
+        ls = self.lengthscale_[:, None, None]
+        sf2 = self.outputscale_[:, None, None]
+        Ks = sf2 * torch.exp(-0.5 * squared_distances(self._Z, Zs) / ls**2)  # C x n x m
+        mean = (Ks * self._grad.unsqueeze(-1)).sum(-2)  # C x m
+        v = torch.linalg.solve_triangular(self._L, self._sW.unsqueeze(-1) * Ks, upper=False)
+        var = (self.outputscale_[:, None] - (v * v).sum(-2)).clamp_min(0.0)
+        pi = torch.sigmoid(mean / torch.sqrt(1 + math.pi * var / 8))
+        return pi.T
+
+    def predict_proba(self, X: Any) -> torch.Tensor:
+        """Class probabilities ``p(o | s)``: the binary positives normalised to sum to 1.
+
+        Args:
+            X: `m x d` features.
+
+        Returns:
+            `m x N` float64 tensor, rows summing to 1, columns in ``classes_`` order.
+        """
+        pi = self.positive_proba(X)
+        return pi / pi.sum(-1, keepdim=True)
+
+    def predict(self, X: Any) -> np.ndarray:
+        """Most probable class of each row of ``X`` (`m x d`), as `m` labels."""
+        return self.classes_[torch.argmax(self.predict_proba(X), -1).numpy()]
+
+
+class _DirichletGP(ExactGP):
+    """Batched exact GP, one independent output per class (the batch dimension)."""
+
+    def __init__(self, Z: torch.Tensor, targets: torch.Tensor,
+                 likelihood: DirichletClassificationLikelihood) -> None:
+        super().__init__(Z, targets, likelihood)
+        batch = torch.Size((likelihood.num_classes,))
+        self.mean_module = ConstantMean(batch_shape=batch)
+        self.covar_module = ScaleKernel(RBFKernel(batch_shape=batch), batch_shape=batch)
+
+    def forward(self, z: torch.Tensor) -> MultivariateNormal:
+        return MultivariateNormal(self.mean_module(z), self.covar_module(z))
+
+
+class DirichletGPC:
+    """GP classification by Dirichlet-based regression (Milios et al., NeurIPS 2018).
+
+    Each class's one-hot label column is mapped to log-normal regression targets
+    (gpytorch's ``DirichletClassificationLikelihood``: ``alpha = alpha_epsilon + 1[y=c]``,
+    targets ``log alpha - sigma^2 / 2`` with heteroscedastic noise
+    ``sigma^2 = log(1 / alpha + 1)``, plus a learned homoscedastic noise), and one exact
+    GP per class, batched, is fitted by Adam on the exact marginal likelihood. The class
+    probability is ``E[exp(f_c) / sum_j exp(f_j)]`` under the latent posterior:
+
+    * ``probabilities="sample"`` (default): a Monte Carlo average over ``num_samples``
+      draws of the marginal latent posteriors (seeded, so repeatable);
+    * ``"moment"``: the ratio of the log-normal means,
+      ``exp(mu_c + v_c / 2) / sum_j exp(mu_j + v_j / 2)`` (deterministic, cheaper, a
+      little overconfident when the variances differ between classes).
+
+    Args:
+        alpha_epsilon: Dirichlet prior concentration of the "other" classes.
+        training_iterations: Adam steps.
+        lr: Adam learning rate.
+        probabilities: ``"sample"`` or ``"moment"``.
+        num_samples: Monte Carlo draws for ``"sample"``.
+        seed: seed of those draws.
+
+    Example:
+        >>> X = torch.randn(45, 15, dtype=torch.float64)
+        >>> clf = DirichletGPC(training_iterations=20).fit(X, torch.arange(45) % 5)
+        >>> clf.predict(X[:2]).shape
+        (2,)
+    """
+
+    def __init__(
+        self,
+        *,
+        alpha_epsilon: float = 0.01,
+        training_iterations: int = 50,
+        lr: float = 0.1,
+        probabilities: str = "sample",
+        num_samples: int = 256,
+        seed: int = 0,
+    ) -> None:
+        if probabilities not in DIRICHLET_PROBABILITIES:
+            raise ConfigError(
+                f"unknown probabilities {probabilities!r}; valid options: "
+                f"{', '.join(DIRICHLET_PROBABILITIES)}"
+            )
+        if not 0 < alpha_epsilon < 1:
+            raise ConfigError(f"alpha_epsilon must be in (0, 1), got {alpha_epsilon!r}")
+        self.alpha_epsilon = float(alpha_epsilon)
+        self.training_iterations = int(training_iterations)
+        self.lr = float(lr)
+        self.probabilities = probabilities
+        self.num_samples = int(num_samples)
+        self.seed = int(seed)
+
+    def fit(self, X: Any, y: Any) -> DirichletGPC:
+        """Fit the batched GP.
+
+        Args:
+            X: `n x d` features.
+            y: `n` labels (ints or strings), at least two distinct.
+
+        Returns:
+            ``self``.
+        """
+        Xt = _check_features(X)
+        classes, codes = _check_labels(Xt, y)
+        self.classes_ = classes
+        self.feature_mean_ = Xt.mean(0)
+        std = Xt.std(0, correction=0)
+        self.feature_std_ = torch.where(std > 0, std, torch.ones_like(std))
+        Z = (Xt - self.feature_mean_) / self.feature_std_
+        likelihood = DirichletClassificationLikelihood(
+            torch.as_tensor(codes, dtype=torch.long), alpha_epsilon=self.alpha_epsilon,
+            learn_additional_noise=True, dtype=torch.float64,
+        )
+        model = _DirichletGP(Z, likelihood.transformed_targets, likelihood).to(torch.float64)
+        # Start the kernel at the typical distance of standardised features.
+        model.covar_module.base_kernel.lengthscale = torch.tensor(
+            math.sqrt(Z.shape[-1]), dtype=torch.float64
+        )
+        model.train()
+        likelihood.train()
+        mll = ExactMarginalLogLikelihood(likelihood, model)
+        opt = torch.optim.Adam(model.parameters(), lr=self.lr)
+        for _ in range(self.training_iterations):
+            opt.zero_grad()
+            loss = -mll(model(Z), likelihood.transformed_targets).sum()
+            loss.backward()
+            opt.step()
+        model.eval()
+        likelihood.eval()
+        self._model = model
+        self._d = Z.shape[-1]
+        return self
+
+    def _check_fitted(self) -> None:
+        if not hasattr(self, "classes_"):
+            raise InvalidInputError(f"{type(self).__name__} is not fitted: call fit(X, y)")
+
+    def latent(self, X: Any) -> tuple[torch.Tensor, torch.Tensor]:
+        """Latent posterior means and variances, both `N x m`, at ``X`` (`m x d`)."""
+        self._check_fitted()
+        Xt = _check_features(X)
+        if Xt.shape[-1] != self._d:
+            raise InvalidInputError(
+                f"X must have {self._d} features like the training data, got shape "
+                f"{tuple(Xt.shape)}"
+            )
+        Z = (Xt - self.feature_mean_) / self.feature_std_
+        with torch.no_grad(), gpytorch.settings.fast_pred_var(False):
+            dist = self._model(Z)
+        return dist.mean, dist.variance.clamp_min(0.0)
+
+    def predict_proba(self, X: Any) -> torch.Tensor:
+        """Class probabilities.
+
+        Args:
+            X: `m x d` features.
+
+        Returns:
+            `m x N` float64 tensor, rows summing to 1, columns in ``classes_`` order.
+        """
+        mean, var = self.latent(X)
+        if self.probabilities == "moment":
+            return torch.softmax(mean + 0.5 * var, dim=0).T
+        gen = torch.Generator().manual_seed(self.seed)
+        eps = torch.randn(self.num_samples, *mean.shape, generator=gen, dtype=mean.dtype)
+        f = mean + var.sqrt() * eps  # S x N x m
+        return torch.softmax(f, dim=1).mean(0).T
+
+    def predict(self, X: Any) -> np.ndarray:
+        """Most probable class of each row of ``X`` (`m x d`), as `m` labels."""
+        return self.classes_[torch.argmax(self.predict_proba(X), -1).numpy()]

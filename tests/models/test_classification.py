@@ -1,0 +1,166 @@
+"""Tests of tactgp.models.classification against scikit-learn's GaussianProcessClassifier."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+import torch
+from sklearn.exceptions import ConvergenceWarning
+from sklearn.gaussian_process import GaussianProcessClassifier
+from sklearn.gaussian_process.kernels import RBF, ConstantKernel
+from sklearn.preprocessing import StandardScaler
+
+from tactgp.errors import ConfigError, InvalidInputError
+from tactgp.models import DirichletGPC, OneVsAllGPC
+
+
+def tactile_like(seed, n_classes=5, n_train=9, n_test=40, d=15, sep=0.8):
+    """Gaussian class clusters in d dims, features on scales 1e-2..1e2 (as the tactile
+    descriptors: Activity in N^2 next to correlations in [-1, 1])."""
+    rng = np.random.default_rng(seed)
+    means = sep * rng.normal(size=(n_classes, d))
+    scales = 10.0 ** rng.uniform(-2, 2, size=d)
+
+    def draw(k):
+        y = np.repeat(np.arange(n_classes), k)
+        return (means[y] + rng.normal(size=(y.size, d))) * scales, y
+
+    return draw(n_train), draw(n_test)
+
+
+def sklearn_accuracy(X, y, Xt, yt):
+    scaler = StandardScaler().fit(X)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        clf = GaussianProcessClassifier(kernel=RBF(), multi_class="one_vs_rest")
+        clf.fit(scaler.transform(X), y)
+    return float(np.mean(clf.predict(scaler.transform(Xt)) == yt))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_five_class_accuracy_close_to_sklearn(seed):
+    (X, y), (Xt, yt) = tactile_like(seed)  # 45 samples x 15 features x 5 classes
+    clf = OneVsAllGPC().fit(X, y)
+    acc = float(np.mean(clf.predict(Xt) == yt))
+    ref = sklearn_accuracy(X, y, Xt, yt)
+    assert acc >= ref - 0.05, (acc, ref)
+    assert acc > 0.6  # chance is 0.2
+    proba = clf.predict_proba(Xt)
+    assert proba.shape == (200, 5) and proba.dtype == torch.float64
+    torch.testing.assert_close(proba.sum(-1), torch.ones(200, dtype=torch.float64))
+
+
+def test_binary_accuracy_close_to_sklearn():
+    (X, y), (Xt, yt) = tactile_like(4, n_classes=5, n_train=9, n_test=30)
+    # Target (object 2) vs non-target (the rest), as in target search.
+    yb, ytb = np.where(y == 2, "target", "non-target"), np.where(yt == 2, "target", "non-target")
+    clf = OneVsAllGPC().fit(X, yb)
+    assert list(clf.classes_) == ["non-target", "target"]
+    acc = float(np.mean(clf.predict(Xt) == ytb))
+    ref = sklearn_accuracy(X, yb, Xt, ytb)
+    assert acc >= ref - 0.05, (acc, ref)
+    assert acc > 0.8  # the majority guess scores 0.8
+    # With two classes the binary GPs are mirror images, so normalising changes nothing.
+    torch.testing.assert_close(clf.predict_proba(Xt)[:, 1], clf.positive_proba(Xt)[:, 1],
+                               atol=1e-10, rtol=0)
+
+
+def test_laplace_matches_sklearn_with_the_same_kernel():
+    (X, y), (Xt, _) = tactile_like(5, n_classes=2, n_train=20, n_test=10, d=4)
+    l, sf2 = 2.0, 3.0
+    clf = OneVsAllGPC(hyperparameters="fixed", lengthscale=l, outputscale=sf2).fit(X, y)
+    scaler = StandardScaler().fit(X)
+    ref = GaussianProcessClassifier(
+        kernel=ConstantKernel(sf2, "fixed") * RBF(l, "fixed"), optimizer=None
+    ).fit(scaler.transform(X), y)
+    # Same Laplace approximation (R&W Alg. 3.1), hence the same log marginal likelihood.
+    assert float(clf.log_marginal_likelihood_[1]) == pytest.approx(
+        ref.log_marginal_likelihood_value_, abs=1e-6
+    )
+    # sklearn integrates the predictive with an erf mixture; MacKay's probit approximation
+    # agrees to about a percent.
+    np.testing.assert_allclose(clf.positive_proba(Xt)[:, 1].numpy(),
+                               ref.predict_proba(scaler.transform(Xt))[:, 1], atol=0.02)
+
+
+def test_fixed_warm_start_reproduces_mle_fit():
+    (X, y), (Xt, _) = tactile_like(6)
+    mle = OneVsAllGPC().fit(X, y)
+    # Grid choice per class: values from the documented grid.
+    assert set(mle.outputscale_.tolist()) <= {1.0, 8.0, 64.0}
+    warm = OneVsAllGPC(hyperparameters="fixed", lengthscale=mle.lengthscale_.tolist(),
+                       outputscale=mle.outputscale_.tolist()).fit(X, y)
+    # Equal up to the Newton tolerance (the batched mle run may take an extra step).
+    torch.testing.assert_close(warm.predict_proba(Xt), mle.predict_proba(Xt),
+                               atol=1e-8, rtol=0)
+
+
+def test_string_labels_and_standardisation_stored():
+    (X, y), (Xt, _) = tactile_like(7, n_classes=3)
+    names = np.array(["sponge", "can", "box"])[y]
+    clf = OneVsAllGPC().fit(X, names)
+    assert list(clf.classes_) == ["box", "can", "sponge"]
+    assert set(clf.predict(Xt)) <= {"box", "can", "sponge"}
+    torch.testing.assert_close(clf.feature_mean_, torch.as_tensor(X.mean(0)))
+    # Rescaling a feature changes nothing: the classifier standardises inside fit.
+    X2, Xt2 = X.copy(), Xt.copy()
+    X2[:, 0] *= 1e4
+    Xt2[:, 0] *= 1e4
+    clf2 = OneVsAllGPC().fit(X2, names)
+    torch.testing.assert_close(clf2.predict_proba(Xt2), clf.predict_proba(Xt),
+                               atol=1e-8, rtol=0)
+
+
+def test_dirichlet_classifier():
+    (X, y), (Xt, yt) = tactile_like(0)
+    clf = DirichletGPC().fit(X, y)
+    proba = clf.predict_proba(Xt)
+    assert proba.shape == (200, 5)
+    torch.testing.assert_close(proba.sum(-1), torch.ones(200, dtype=torch.float64))
+    torch.testing.assert_close(clf.predict_proba(Xt), proba)  # seeded sampling
+    acc = float(np.mean(clf.predict(Xt) == yt))
+    ova = float(np.mean(OneVsAllGPC().fit(X, y).predict(Xt) == yt))
+    assert acc >= ova - 0.1 and acc > 0.6
+    moment = DirichletGPC(probabilities="moment").fit(X, y)
+    agree = np.mean(moment.predict(Xt) == clf.predict(Xt))
+    assert agree > 0.9
+
+
+# ------------------------------------------------------------------- bad inputs
+@pytest.mark.parametrize("cls", [OneVsAllGPC, DirichletGPC])
+def test_single_class_named(cls):
+    with pytest.raises(InvalidInputError, match=r"only \['can'\]"):
+        cls().fit(np.random.default_rng(0).normal(size=(4, 3)), ["can"] * 4)
+
+
+@pytest.mark.parametrize("cls", [OneVsAllGPC, DirichletGPC])
+def test_nan_inf_and_mismatch_named(cls):
+    X = np.random.default_rng(0).normal(size=(6, 3))
+    y = np.array([0, 1, 0, 1, 0, 1])
+    Xb = X.copy()
+    Xb[2, 1] = np.inf
+    with pytest.raises(InvalidInputError, match=r"X\[2, 1\] = inf"):
+        cls().fit(Xb, y)
+    with pytest.raises(InvalidInputError, match=r"y\[3\] = nan"):
+        cls().fit(X, [0.0, 1.0, 0.0, np.nan, 0.0, 1.0])
+    with pytest.raises(InvalidInputError, match=r"X has 6.*y has 5"):
+        cls().fit(X, y[:5])
+    with pytest.raises(InvalidInputError, match="not fitted"):
+        cls().predict_proba(X)
+    clf = cls().fit(X, y)
+    with pytest.raises(InvalidInputError, match=r"3 features.*\(2, 4\)"):
+        clf.predict_proba(np.zeros((2, 4)))
+
+
+def test_unknown_options_named():
+    with pytest.raises(ConfigError, match=r"'cv'.*mle, fixed"):
+        OneVsAllGPC(hyperparameters="cv")
+    with pytest.raises(ConfigError, match="needs outputscale"):
+        OneVsAllGPC(hyperparameters="fixed", lengthscale=1.0)
+    with pytest.raises(ConfigError, match=r"'mean'.*sample, moment"):
+        DirichletGPC(probabilities="mean")
+    X, y = np.random.default_rng(0).normal(size=(6, 2)), [0, 1, 2, 0, 1, 2]
+    with pytest.raises(InvalidInputError, match="3 positive numbers"):
+        OneVsAllGPC(hyperparameters="fixed", lengthscale=[1.0, 2.0], outputscale=1.0).fit(X, y)
