@@ -1,0 +1,523 @@
+"""Tests of tactgp.perception.localisation (method.md section 1, "Localisation and mapping").
+
+Synthetic tactile point clouds are made the way the geometric probe makes them: for each
+of the four directions X+, Y-, X-, Y+ the fingertip's leading point starts at every
+start-plane grid point (cell centres 40 mm apart in X/Y, levels 15-60 mm in Z) and moves
+until its 10 mm dome first touches a box, which hides faces behind other boxes as the real
+finger would; the contact is the leading point, with 1 mm noise in XY.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from sklearn.cluster import MeanShift
+from sklearn.metrics import adjusted_rand_score
+
+from tactgp.errors import InvalidInputError
+from tactgp.perception import localisation as loc
+from tactgp.robot.objects import load_catalogue
+from tactgp.robot.signals import ObjectEstimate
+
+# Workspace of method.md section 1 (m): 640 x 1000 mm, grid cell centres, Z levels.
+WS_X, WS_Y = 0.64, 1.0
+GRID_X = 0.02 + 0.04 * np.arange(16)
+GRID_Y = 0.02 + 0.04 * np.arange(25)
+LEVELS = np.array([0.015, 0.030, 0.045, 0.060])
+DOME = 0.010  # radius of the fingertip's dome (tactgp.robot.gripper.DOME_RADIUS)
+
+# (centre x, centre y, l, d, h, yaw): four well-separated catalogue-sized boxes.
+SCENE = np.array([
+    [0.15, 0.20, 0.20, 0.060, 0.080, 0.30],
+    [0.46, 0.36, 0.16, 0.070, 0.050, 2.00],
+    [0.18, 0.64, 0.24, 0.045, 0.060, 1.20],
+    [0.48, 0.84, 0.14, 0.060, 0.070, 2.80],
+])
+SCENE_3 = np.array([
+    [0.20, 0.25, 0.25, 0.045, 0.050, 0.90],
+    [0.45, 0.55, 0.12, 0.050, 0.070, 0.00],
+    [0.25, 0.80, 0.16, 0.060, 0.080, 2.30],
+])
+SCENE_5 = np.array([
+    [0.08, 0.25, 0.24, 0.040, 0.060, 1.50],
+    [0.27, 0.20, 0.18, 0.070, 0.080, 1.75],
+    [0.50, 0.30, 0.20, 0.060, 0.050, 1.20],
+    [0.20, 0.72, 0.22, 0.050, 0.060, 0.40],
+    [0.50, 0.82, 0.16, 0.060, 0.070, 2.20],
+])
+
+
+def yaw_distance(a: float, b: float, period: float = math.pi) -> float:
+    diff = (a - b) % period
+    return min(diff, period - diff)
+
+
+def slab_entry(o: np.ndarray, v: np.ndarray, half: np.ndarray) -> np.ndarray:
+    """Entry distance of rays ``o + t v`` (`m x 2`, local frame) into ``|x| <= half``."""
+    t_in = np.full(len(o), -np.inf)
+    t_out = np.full(len(o), np.inf)
+    for a in range(2):
+        if abs(v[a]) < 1e-12:
+            outside = np.abs(o[:, a]) > half[a]
+            t_in[outside], t_out[outside] = np.inf, -np.inf
+            continue
+        t1, t2 = (-half[a] - o[:, a]) / v[a], (half[a] - o[:, a]) / v[a]
+        t_in = np.maximum(t_in, np.minimum(t1, t2))
+        t_out = np.minimum(t_out, np.maximum(t1, t2))
+    return np.where((t_out >= t_in) & (t_in >= 0), t_in, np.inf)
+
+
+def probe_contacts(origins: np.ndarray, direction: np.ndarray, z: float, box: np.ndarray
+                   ) -> np.ndarray:
+    """Where the probe's leading point is when its dome first touches a box (inf: never).
+
+    The leading point moves from each `m x 2` origin along ``direction`` at height ``z``;
+    the dome (a sphere of radius DOME, centre DOME behind the leading point) touches the
+    box when its centre comes within DOME of it: in XY, within ``rho`` of the footprint,
+    ``rho`` shrinking when the dome passes above the box's top. Returns the leading point's
+    distance travelled, `m`.
+    """
+    cx, cy, l, d, h, yaw = box
+    rho2 = DOME**2 - max(z - h, 0.0) ** 2
+    if rho2 < 0:
+        return np.full(len(origins), np.inf)
+    rho = math.sqrt(rho2)
+    c, s = math.cos(yaw), math.sin(yaw)
+    to_local = np.array([[c, s], [-s, c]])
+    o = (origins - direction * DOME - [cx, cy]) @ to_local.T  # dome centres
+    v = to_local @ direction
+    half = np.array([l, d]) / 2
+    # The footprint grown by rho: two slabs and four corner discs.
+    entries = [slab_entry(o, v, half + np.array([rho, 0.0])),
+               slab_entry(o, v, half + np.array([0.0, rho]))]
+    for corner in half * np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]]):
+        b = (o - corner) @ v
+        disc = b**2 - (((o - corner) ** 2).sum(1) - rho2)
+        t = -b - np.sqrt(np.maximum(disc, 0.0))
+        entries.append(np.where((disc >= 0) & (t >= 0), t, np.inf))
+    return np.min(entries, axis=0)
+
+
+def tactile_point_clouds(boxes: np.ndarray, rng: np.random.Generator, noise: float = 0.001
+                         ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """The four TPCs of a scene and each point's box index, by direction."""
+    planes = {  # start point of the rays (the lateral coordinate filled in), direction
+        "X+": ((0.0, None), (1.0, 0.0), GRID_Y),
+        "Y-": ((None, WS_Y), (0.0, -1.0), GRID_X),
+        "X-": ((WS_X, None), (-1.0, 0.0), GRID_Y),
+        "Y+": ((None, 0.0), (0.0, 1.0), GRID_X),
+    }
+    clouds, owners = {}, {}
+    for name, (start, direction, lateral) in planes.items():
+        direction = np.array(direction)
+        origins = np.array([[start[0] if start[0] is not None else u,
+                             start[1] if start[1] is not None else u] for u in lateral])
+        pts, own = [], []
+        for z in LEVELS:
+            t = np.stack([probe_contacts(origins, direction, z, b) for b in boxes])
+            hit = np.isfinite(t.min(0))
+            first = t.argmin(0)[hit]
+            xy = origins[hit] + t.min(0)[hit, None] * direction
+            xy = xy + rng.normal(0.0, noise, xy.shape)
+            pts.append(np.column_stack([xy, np.full(len(xy), z)]))
+            own.append(first)
+        clouds[name], owners[name] = np.vstack(pts), np.concatenate(own)
+    return clouds, owners
+
+
+def scene_cloud(boxes: np.ndarray, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    clouds, owners = tactile_point_clouds(boxes, np.random.default_rng(seed))
+    return loc.merge_point_clouds(clouds), np.concatenate(list(owners.values()))
+
+
+def corners(box: np.ndarray) -> np.ndarray:
+    est = ObjectEstimate(centre=np.array([box[0], box[1], 0.0]), size=box[2:5], yaw=box[5])
+    return loc.box_vertices(est)[:4, :2]
+
+
+def footprint_gap(p: np.ndarray, q: np.ndarray) -> float:
+    """Distance between two rectangles' footprints `4 x 2` (0 if they overlap)."""
+    if overlapping(p, q):
+        return 0.0
+
+    def vertex_to_edges(vertices, poly):
+        a, b = poly, np.roll(poly, -1, axis=0)
+        ab = b - a
+        t = np.clip(((vertices[:, None] - a) * ab).sum(-1) / (ab**2).sum(-1), 0.0, 1.0)
+        return np.linalg.norm(vertices[:, None] - (a + t[..., None] * ab), axis=-1).min()
+    return float(min(vertex_to_edges(p, q), vertex_to_edges(q, p)))
+
+
+def overlapping(p: np.ndarray, q: np.ndarray) -> bool:
+    """Separating-axis test of two convex polygons."""
+    for poly in (p, q):
+        edges = np.roll(poly, -1, axis=0) - poly
+        for n in np.stack([-edges[:, 1], edges[:, 0]], 1):
+            if (p @ n).max() < (q @ n).min() or (q @ n).max() < (p @ n).min():
+                return False
+    return True
+
+
+def rectangle_boundary(centre, l, d, yaw, per_edge: int = 25) -> np.ndarray:
+    est = ObjectEstimate(centre=np.array([*centre, 0.0]), size=np.array([l, d, 0.0]), yaw=yaw)
+    c = loc.box_vertices(est)[:4, :2]
+    t = np.linspace(0, 1, per_edge)[:, None]
+    return np.vstack([c[i] + t * (c[(i + 1) % 4] - c[i]) for i in range(4)])
+
+
+def numpy_nmi(x: np.ndarray, y: np.ndarray) -> float:
+    """I(X; Y) / sqrt(H(X) H(Y)) from the contingency table."""
+    _, xi = np.unique(x, return_inverse=True)
+    _, yi = np.unique(y, return_inverse=True)
+    joint = np.zeros((xi.max() + 1, yi.max() + 1))
+    np.add.at(joint, (xi, yi), 1.0)
+    p = joint / joint.sum()
+    px, py = p.sum(1), p.sum(0)
+    nz = p > 0
+    mi = (p[nz] * np.log(p[nz] / np.outer(px, py)[nz])).sum()
+    hx, hy = -(px * np.log(px)).sum(), -(py * np.log(py)).sum()
+    return float(mi / np.sqrt(hx * hy))
+
+
+# --- min_area_rectangle ---------------------------------------------------------------
+
+
+@pytest.mark.parametrize("centre,l,d,yaw", [
+    ((0.0, 0.0), 0.20, 0.06, 0.0),
+    ((0.31, -0.12), 0.26, 0.04, 0.7),
+    ((0.5, 0.5), 0.12, 0.09, math.pi / 2),
+    ((-0.2, 0.4), 0.18, 0.05, 2.4),
+    ((0.1, 0.9), 0.25, 0.045, math.pi - 1e-3),
+    ((0.3, 0.3), 0.16, 0.08, 1e-4),
+])
+def test_min_area_rectangle_recovers_rectangles(centre, l, d, yaw):
+    rng = np.random.default_rng(0)
+    boundary = rectangle_boundary(centre, l, d, yaw)
+    c, s = math.cos(yaw), math.sin(yaw)
+    interior = (rng.uniform(-0.5, 0.5, (30, 2)) * [l, d]) @ np.array([[c, s], [-s, c]]) + centre
+    got_centre, (got_l, got_d), got_yaw = loc.min_area_rectangle(
+        rng.permutation(np.vstack([boundary, interior])))
+    np.testing.assert_allclose(got_centre, centre, atol=1e-9)
+    assert abs(got_l - l) < 1e-9 and abs(got_d - d) < 1e-9
+    assert yaw_distance(got_yaw, yaw) < 1e-9
+    assert 0.0 <= got_yaw < math.pi
+
+
+def test_min_area_rectangle_matches_brute_force_over_angles():
+    rng = np.random.default_rng(1)
+    angles = np.linspace(0.0, math.pi / 2, 20001)
+    step = angles[1] - angles[0]
+    rot = np.stack([np.cos(angles), np.sin(angles)], 1)
+    perp = np.stack([-np.sin(angles), np.cos(angles)], 1)
+    for trial in range(12):
+        pts = rng.normal(size=(int(rng.integers(3, 40)), 2)) * rng.uniform(0.1, 1.0, 2)
+        area = np.ptp(pts @ rot.T, 0) * np.ptp(pts @ perp.T, 0)
+        centre, (l, d), yaw = loc.min_area_rectangle(pts)
+        diameter = np.ptp(pts, 0).max() * math.sqrt(2)
+        # Each side length changes at most `diameter` per radian, so the grid's best area
+        # is within diameter^2 * step of the true minimum.
+        assert l * d <= area.min() + 1e-12, trial
+        assert area.min() - l * d <= diameter**2 * step, trial
+        axes = np.array([[math.cos(yaw), math.sin(yaw)], [-math.sin(yaw), math.cos(yaw)]])
+        local = (pts - centre) @ axes.T
+        assert np.all(np.abs(local) <= np.array([l, d]) / 2 + 1e-12), trial
+
+
+def test_min_area_rectangle_invariants():
+    rng = np.random.default_rng(2)
+    for _ in range(50):
+        pts = rng.normal(size=(int(rng.integers(1, 12)), 2)) * rng.uniform(0.01, 1.0, 2)
+        _, (l, d), yaw = loc.min_area_rectangle(pts)
+        assert 0.0 <= yaw < math.pi
+        assert l >= d >= 0.0
+
+
+def test_min_area_rectangle_degenerate_inputs():
+    centre, size, yaw = loc.min_area_rectangle([[0.3, 0.4]])
+    np.testing.assert_allclose(centre, [0.3, 0.4])
+    assert size == (0.0, 0.0) and yaw == 0.0
+    centre, size, yaw = loc.min_area_rectangle([[0.3, 0.4]] * 3)
+    np.testing.assert_allclose(centre, [0.3, 0.4])
+    assert size == (0.0, 0.0)
+    centre, (l, d), yaw = loc.min_area_rectangle([[0.0, 0.0], [0.3, 0.4]])
+    np.testing.assert_allclose(centre, [0.15, 0.2], atol=1e-12)
+    assert abs(l - 0.5) < 1e-12 and d < 1e-12
+    assert abs(yaw - math.atan2(0.4, 0.3)) < 1e-12
+    line = np.array([[1.0, -1.0]]) * np.linspace(0, 0.2, 6)[:, None] + [0.1, 0.1]
+    centre, (l, d), yaw = loc.min_area_rectangle(line)
+    np.testing.assert_allclose(centre, [0.2, 0.0], atol=1e-12)
+    assert abs(l - 0.2 * math.sqrt(2)) < 1e-12 and d < 1e-12
+    assert abs(yaw - 3 * math.pi / 4) < 1e-12
+    # A square has no long edge: its yaw comes back in [0, pi/2).
+    _, (l, d), yaw = loc.min_area_rectangle(rectangle_boundary((0, 0), 0.1, 0.1, 2.0))
+    assert abs(l - d) < 1e-12 and abs(yaw - (2.0 - math.pi / 2)) < 1e-9
+
+
+# --- bounding_box, box_vertices -------------------------------------------------------
+
+
+def test_bounding_box_of_a_box_surface():
+    l, d, h, yaw = 0.2, 0.06, 0.07, 2.5
+    outline = rectangle_boundary((0.3, 0.5), l, d, yaw)
+    points = np.vstack([np.column_stack([outline, np.full(len(outline), z)])
+                        for z in (0.01, 0.04, h)])
+    est = loc.bounding_box(points, table_z=0.0)
+    np.testing.assert_allclose(est.centre, [0.3, 0.5, h / 2], atol=1e-9)
+    np.testing.assert_allclose(est.size, [l, d, h], atol=1e-9)
+    assert abs(est.yaw - yaw) < 1e-9
+    np.testing.assert_array_equal(est.points, points)
+    vertices = loc.box_vertices(est)
+    assert vertices.shape == (8, 3)
+    np.testing.assert_allclose(vertices.mean(0), est.centre, atol=1e-12)
+    np.testing.assert_allclose(vertices[:, 2], [0.0] * 4 + [h] * 4, atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(vertices[0] - vertices[1]), l, atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(vertices[1] - vertices[2]), d, atol=1e-12)
+    long_edge = vertices[0, :2] - vertices[1, :2]
+    assert abs(yaw_distance(math.atan2(long_edge[1], long_edge[0]), yaw)) < 1e-12
+    raised = loc.bounding_box(points + np.array([0, 0, 0.5]), table_z=0.5)
+    np.testing.assert_allclose(raised.centre, [0.3, 0.5, 0.5 + h / 2], atol=1e-9)
+
+
+# --- clustering and localisation of synthetic scenes ----------------------------------
+
+
+def check_localisation(boxes: np.ndarray, points: np.ndarray, owners: np.ndarray) -> None:
+    labels = loc.cluster_point_cloud(points)
+    kept = labels >= 0
+    assert labels.max() + 1 == len(boxes)
+    estimates = loc.localise(points)
+    err = loc.localisation_errors(estimates, boxes[:, :2], boxes[:, 5], boxes[:, 2:5])
+    assert not err.missed and not err.spurious
+    assert np.all(err.centre < 0.020), err.centre
+    assert np.all(np.abs(err.size[:, :2]) < 0.020), err.size
+    assert np.all(err.yaw < math.radians(10)), np.degrees(err.yaw)
+    # Height: the highest probe level whose dome still touches the box.
+    top_levels = np.array([LEVELS[LEVELS <= b[4] + DOME].max() for b in boxes])
+    est_heights = np.array([estimates[i].size[2] for i in err.estimates])
+    np.testing.assert_allclose(est_heights, top_levels[err.targets], atol=1e-12)
+    assert loc.is_localised(estimates, boxes[:, :2], boxes[:, 5])
+    # Every cluster holds exactly one box's points: a perfect clustering.
+    assert loc.clustering_nmi(owners[kept], labels[kept]) == pytest.approx(1.0, abs=1e-12)
+
+
+@pytest.mark.parametrize("boxes", [SCENE_3, SCENE], ids=["3 boxes", "4 boxes"])
+@pytest.mark.parametrize("seed", [0, 1])
+def test_localise_well_separated_scenes(boxes, seed):
+    # Well separated: footprints more than one bandwidth apart, so that no mean-shift
+    # window spans two objects, and no box hides a whole face of another.
+    gaps = [footprint_gap(corners(a), corners(b)) for i, a in enumerate(boxes)
+            for b in boxes[i + 1:]]
+    assert min(gaps) > loc.DEFAULT_BANDWIDTH
+    points, owners = scene_cloud(boxes, seed)
+    check_localisation(boxes, points, owners)
+
+
+def test_localise_five_boxes_partly_hidden():
+    # Box 1 stands between boxes 0 and 2, which hide most of its long faces from X+ and
+    # X-; boxes 0-2 hide parts of boxes 3-4 from Y+. The half-seen boxes come out up to
+    # ~26 mm off centre, but the clustering is perfect and the scene counts as localised.
+    points, owners = scene_cloud(SCENE_5, seed=0)
+    labels = loc.cluster_point_cloud(points)
+    assert labels.max() + 1 == 5
+    assert loc.clustering_nmi(owners, labels) == pytest.approx(1.0, abs=1e-12)
+    estimates = loc.localise(points)
+    err = loc.localisation_errors(estimates, SCENE_5[:, :2], SCENE_5[:, 5])
+    assert np.all(err.centre < 0.030) and np.all(err.yaw < math.radians(15))
+    assert loc.is_localised(estimates, SCENE_5[:, :2], SCENE_5[:, 5])
+
+
+def test_every_catalogue_object_alone_is_one_cluster():
+    # The default bandwidth's lower bound (see DEFAULT_BANDWIDTH): each catalogue object
+    # alone, at any pose, must give one cluster.
+    rng = np.random.default_rng(5)
+    for spec in load_catalogue().values():
+        for k in range(3):
+            box = np.array([*rng.uniform([0.2, 0.3], [0.44, 0.7]), spec.length, spec.width,
+                            spec.height, rng.uniform(0, math.pi)])
+            points, _ = scene_cloud(box[None], k)
+            estimates = loc.localise(points)
+            assert len(estimates) == 1, (spec.name, box)
+            err = loc.localisation_errors(estimates, box[None, :2], box[None, 5],
+                                          box[None, 2:5])
+            assert err.centre[0] < 0.010 and err.yaw[0] < math.radians(10), (spec.name, err)
+            # Grazing contacts put the leading point up to the dome's radius beside a face,
+            # so l and d come out up to 2 x 10 mm (plus noise) too large, rarely smaller.
+            assert np.all((err.size[0, :2] > -0.005) & (err.size[0, :2] < 0.025)), err.size
+
+
+def test_stray_points_and_small_clusters_are_noise():
+    points, _ = scene_cloud(SCENE, seed=0)
+    rng = np.random.default_rng(3)
+    strays = np.array([[0.62, 0.98, 0.015], [0.02, 0.98, 0.03], [0.62, 0.60, 0.045]])
+    clump4 = np.array([0.60, 0.06, 0.03]) + rng.normal(0, 0.005, (4, 3))
+    clump5 = np.array([0.03, 0.42, 0.03]) + rng.normal(0, 0.005, (5, 3))
+    cloud = np.vstack([points, strays, clump4, clump5])
+    labels = loc.cluster_point_cloud(cloud)
+    n = len(points)
+    assert np.all(labels[n:n + 7] == -1)
+    assert len(set(labels[n + 7:])) == 1 and labels[-1] >= 0
+    assert labels.max() + 1 == len(SCENE) + 1
+    assert np.all(labels[:n] >= 0) and not set(labels[:n]) & {labels[-1]}
+    estimates = loc.localise(cloud)
+    assert len(estimates) == len(SCENE) + 1
+    assert not loc.is_localised(estimates, SCENE[:, :2], SCENE[:, 5])
+    objects_only = [e for k, e in enumerate(estimates) if k != labels[-1]]
+    assert loc.is_localised(objects_only, SCENE[:, :2], SCENE[:, 5])
+    # With min_cluster_size 4 the clump of 4 is an object too.
+    assert loc.cluster_point_cloud(cloud, min_cluster_size=4).max() + 1 == len(SCENE) + 2
+
+
+def test_mean_shift_modes_agree_with_scikit_learn():
+    points, _ = scene_cloud(SCENE, seed=1)
+    modes, labels = loc._mean_shift(points[:, :2], loc.DEFAULT_BANDWIDTH)
+    theirs = MeanShift(bandwidth=loc.DEFAULT_BANDWIDTH).fit(points[:, :2])
+    def by_position(m):
+        return m[np.lexsort(m.T[::-1])]
+    np.testing.assert_allclose(by_position(modes), by_position(theirs.cluster_centers_),
+                               atol=1e-12)
+    # On well-separated objects the two labellings (basin / nearest mode) agree.
+    assert adjusted_rand_score(theirs.labels_, labels) == 1.0
+
+
+def test_clustering_ignores_z_and_empty_clouds():
+    points, _ = scene_cloud(SCENE, seed=0)
+    np.testing.assert_array_equal(loc.cluster_point_cloud(points),
+                                  loc.cluster_point_cloud(points[:, :2]))
+    assert loc.cluster_point_cloud(np.zeros((0, 3))).shape == (0,)
+    assert loc.localise(np.zeros((0, 3))) == []
+
+
+def test_merge_point_clouds_keeps_sources():
+    clouds, _ = tactile_point_clouds(SCENE, np.random.default_rng(0))
+    clouds["Y+"] = np.zeros((0, 3))
+    merged, sources = loc.merge_point_clouds(clouds, return_sources=True)
+    assert merged.shape == (sum(len(c) for c in clouds.values()), 3)
+    for name, cloud in clouds.items():
+        np.testing.assert_array_equal(merged[sources == name], cloud)
+    merged, sources = loc.merge_point_clouds([clouds["X+"], [], clouds["X-"]],
+                                             return_sources=True)
+    np.testing.assert_array_equal(np.unique(sources), [0, 2])
+    np.testing.assert_array_equal(merged, np.vstack([clouds["X+"], clouds["X-"]]))
+    assert loc.merge_point_clouds({}).shape == (0, 3)
+
+
+# --- NMI ------------------------------------------------------------------------------
+
+
+def test_clustering_nmi_matches_numpy_formula():
+    rng = np.random.default_rng(4)
+    for _ in range(10):
+        truth = rng.integers(0, 5, 200)
+        clusters = np.where(rng.random(200) < 0.7, truth, rng.integers(-1, 6, 200))
+        kept = clusters != -1
+        expected = numpy_nmi(truth[kept], clusters[kept])
+        assert abs(loc.clustering_nmi(truth, clusters) - expected) < 1e-12
+    names = np.array(["box", "bar", "crate"])[rng.integers(0, 3, 50)]
+    perfect = np.unique(names, return_inverse=True)[1] * 7 + 1
+    assert loc.clustering_nmi(names, perfect) == 1.0
+    assert loc.clustering_nmi(names, np.where(np.arange(50) % 9 == 0, -1, perfect)) == 1.0
+    assert loc.clustering_nmi(names, np.full(50, -1)) == 0.0
+
+
+# --- matching and the localised criterion ---------------------------------------------
+
+
+def estimate(x: float, y: float, yaw: float, size=(0.2, 0.06, 0.06)) -> ObjectEstimate:
+    return ObjectEstimate(centre=np.array([x, y, 0.03]), size=np.array(size), yaw=yaw)
+
+
+TRUE_XY = np.array([[0.1, 0.1], [0.4, 0.5], [0.2, 0.8]])
+TRUE_YAW = np.array([0.02, 1.0, 3.1])
+
+
+def test_hungarian_matching_and_errors():
+    ests = [estimate(0.21, 0.81, 3.12), estimate(0.11, 0.10, math.pi - 0.03),
+            estimate(0.40, 0.52, 1.1)]
+    matches = loc.match_objects(ests, TRUE_XY, TRUE_YAW)
+    assert [(m.estimate, m.target) for m in matches] == [(1, 0), (2, 1), (0, 2)]
+    np.testing.assert_allclose([m.centre_error for m in matches],
+                               [0.01, 0.02, math.sqrt(2) * 0.01], atol=1e-12)
+    # 0.02 against pi - 0.03: 0.05 apart modulo pi, not pi - 0.05.
+    np.testing.assert_allclose([m.yaw_error for m in matches], [0.05, 0.1, 0.02], atol=1e-12)
+    assert loc.is_localised(ests, TRUE_XY, TRUE_YAW)
+    # The pairs minimise the total distance: greedy nearest-first would pair (0.06, 0)
+    # with the object at (0.1, 0) and leave 0.16 for the other pair.
+    pair = loc.match_objects([estimate(0.06, 0, 0), estimate(0.16, 0, 0)],
+                             [[0.0, 0.0], [0.1, 0.0]], [0.0, 0.0])
+    assert [(m.estimate, m.target) for m in pair] == [(0, 0), (1, 1)]
+
+
+def test_missed_and_spurious_objects_are_not_localised():
+    ests = [estimate(0.11, 0.10, 0.0), estimate(0.40, 0.52, 1.0)]
+    err = loc.localisation_errors(ests, TRUE_XY, TRUE_YAW)
+    assert err.missed == [2] and err.spurious == []
+    assert not loc.is_localised(ests, TRUE_XY, TRUE_YAW)
+    ests = [*ests, estimate(0.2, 0.8, 3.1), estimate(0.6, 0.9, 0.0)]
+    err = loc.localisation_errors(ests, TRUE_XY, TRUE_YAW)
+    assert err.missed == [] and err.spurious == [3]
+    assert not loc.is_localised(ests, TRUE_XY, TRUE_YAW)
+
+
+def test_localised_tolerances():
+    base = [estimate(*TRUE_XY[j], TRUE_YAW[j]) for j in range(3)]
+    assert loc.is_localised(base, TRUE_XY, TRUE_YAW)
+    off = [*base[:2], estimate(0.2 + 0.031, 0.8, 3.1)]
+    assert not loc.is_localised(off, TRUE_XY, TRUE_YAW)
+    assert loc.is_localised([*base[:2], estimate(0.229, 0.8, 3.1)], TRUE_XY, TRUE_YAW)
+    # 3.1 + 16 degrees wraps past pi to 0.12: still 16 degrees off.
+    turned = [*base[:2], estimate(0.2, 0.8, (3.1 + math.radians(16)) % math.pi)]
+    assert not loc.is_localised(turned, TRUE_XY, TRUE_YAW)
+    turned = [*base[:2], estimate(0.2, 0.8, (3.1 + math.radians(14)) % math.pi)]
+    assert loc.is_localised(turned, TRUE_XY, TRUE_YAW)
+
+
+def test_near_square_objects_compare_yaw_modulo_half_pi():
+    sizes = np.array([[0.10, 0.095, 0.05]])
+    ests = [estimate(0.1, 0.1, 0.5 + math.pi / 2 - 0.01, size=(0.1, 0.1, 0.05))]
+    err = loc.localisation_errors(ests, [[0.1, 0.1]], [0.5], sizes)
+    np.testing.assert_allclose(err.yaw, [0.01], atol=1e-12)
+    np.testing.assert_allclose(err.size, [[0.0, 0.005, 0.0]], atol=1e-12)
+    assert loc.is_localised(ests, [[0.1, 0.1]], [0.5], sizes)
+    err = loc.localisation_errors(ests, [[0.1, 0.1]], [0.5])
+    np.testing.assert_allclose(err.yaw, [math.pi / 2 - 0.01], atol=1e-12)
+    assert err.size is None
+    assert not loc.is_localised(ests, [[0.1, 0.1]], [0.5])
+
+
+# --- bad input ------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("call,words", [
+    (lambda: loc.cluster_point_cloud([[0.0, np.nan, 0.0]]), ["points", "nan"]),
+    (lambda: loc.cluster_point_cloud(np.zeros((3, 4))), ["points", "(3, 4)"]),
+    (lambda: loc.cluster_point_cloud(np.zeros(3)), ["points", "(3,)"]),
+    (lambda: loc.cluster_point_cloud(np.zeros((3, 3)), bandwidth=0.0), ["bandwidth", "0.0"]),
+    (lambda: loc.cluster_point_cloud(np.zeros((3, 3)), bandwidth=-0.1), ["bandwidth", "-0.1"]),
+    (lambda: loc.cluster_point_cloud(np.zeros((3, 3)), bandwidth=np.inf), ["bandwidth", "inf"]),
+    (lambda: loc.cluster_point_cloud(np.zeros((3, 3)), bandwidth="wide"), ["bandwidth", "wide"]),
+    (lambda: loc.cluster_point_cloud(np.zeros((3, 3)), min_cluster_size=0),
+     ["min_cluster_size", "0"]),
+    (lambda: loc.cluster_point_cloud(np.zeros((3, 3)), min_cluster_size=2.5),
+     ["min_cluster_size", "2.5"]),
+    (lambda: loc.localise([[0.0, 0.0, np.inf]]), ["point_cloud", "inf"]),
+    (lambda: loc.min_area_rectangle(np.zeros((0, 2))), ["xy", "empty"]),
+    (lambda: loc.min_area_rectangle(np.zeros((4, 3))), ["xy", "(4, 3)"]),
+    (lambda: loc.bounding_box([[0.0, 0.0, -0.1]]), ["table", "-0.1"]),
+    (lambda: loc.merge_point_clouds({"X+": [[0.0, 0.0]]}), ["clouds['X+']", "(1, 2)"]),
+    (lambda: loc.merge_point_clouds([np.zeros((1, 3)), [[np.nan] * 3]]), ["clouds[1]", "nan"]),
+    (lambda: loc.merge_point_clouds("X+"), ["clouds", "str"]),
+    (lambda: loc.clustering_nmi([0, 1], [0]), ["true_labels", "(2,)", "(1,)"]),
+    (lambda: loc.clustering_nmi([0, 1], [0.5, 1.0]), ["cluster_labels", "float"]),
+    (lambda: loc.match_objects([], [[0.0, 0.0]], [0.0, 1.0]), ["true_yaws", "2"]),
+    (lambda: loc.match_objects([], [[0.0, 0.0]], [0.0], [[0.1, 0.1]]), ["true_sizes", "(1, 2)"]),
+    (lambda: loc.is_localised([], [[0.0, 0.0]], [0.0], centre_tolerance=-1.0),
+     ["centre_tolerance", "-1.0"]),
+])
+def test_bad_input_names_the_value(call, words):
+    with pytest.raises(InvalidInputError) as info:
+        call()
+    message = str(info.value)
+    for word in words:
+        assert word in message, message
