@@ -21,13 +21,13 @@ import numpy as np
 from tactgp.errors import PhysicsDivergenceError
 
 # Warnings that mean the simulation can no longer be trusted.
-_DIVERGENCE_WARNINGS = (
+_DIVERGENCE_WARNINGS = tuple(int(w) for w in (
     mujoco.mjtWarning.mjWARN_BADQACC,
     mujoco.mjtWarning.mjWARN_BADQVEL,
     mujoco.mjtWarning.mjWARN_BADQPOS,
     mujoco.mjtWarning.mjWARN_CONTACTFULL,
     mujoco.mjtWarning.mjWARN_CNSTRFULL,
-)
+))
 
 
 class Sim:
@@ -63,22 +63,27 @@ class Sim:
         self.check()
 
     def check(self) -> None:
-        """Raise :class:`PhysicsDivergenceError` on a divergence warning or non-finite state."""
+        """Raise :class:`PhysicsDivergenceError` on a divergence warning or non-finite state.
+
+        MuJoCo checks qpos, qvel and qacc itself inside every step (NaN, inf or beyond
+        1e10), raises the matching warning and resets the state; counting those warnings
+        catches every such divergence, so only the sensor readings are checked here. This
+        runs after every step of every action, so it is kept to a few microseconds.
+        """
+        warning = self.data.warning
         for w in _DIVERGENCE_WARNINGS:
-            if self.data.warning[w].number > 0:
-                name = mujoco.mjtWarning(w).name
-                self.data.warning[w].number = 0
+            if warning[w].number:
+                warning[w].number = 0
                 raise PhysicsDivergenceError(
-                    f"MuJoCo reported {name} at t = {self.time:.4f} s: the simulation "
-                    "diverged; no data is returned from this action"
+                    f"MuJoCo reported {mujoco.mjtWarning(w).name} at t = {self.time:.4f} s: "
+                    "the simulation diverged; no data is returned from this action"
                 )
-        for field_name in ("qpos", "qvel", "sensordata"):
-            arr = getattr(self.data, field_name)
-            if arr.size and not np.all(np.isfinite(arr)):
-                raise PhysicsDivergenceError(
-                    f"non-finite {field_name} at t = {self.time:.4f} s: the simulation "
-                    "diverged; no data is returned from this action"
-                )
+        sensordata = self.data.sensordata
+        if not np.isfinite(sensordata).all():
+            raise PhysicsDivergenceError(
+                f"non-finite sensor data at t = {self.time:.4f} s: the simulation "
+                "diverged; no data is returned from this action"
+            )
 
 
 class ToolDriver(Protocol):
