@@ -1,0 +1,115 @@
+"""Benchmark the simulated robot's actions: steps per wall second and real-time factor.
+
+In a 5-object scene (drawn by :func:`tactgp.robot.scene.generate_scene` from a seed), runs
+dynamic probes (with and without contact), geometric probes, and press, slide and lift on
+objects of the scene, and reports for each: simulated time, wall time, physics steps per
+wall second and the real-time factor (simulated / wall time). A geometric probe simulates
+nothing; its "real-time factor" compares its wall time with the simulated duration of the
+dynamic probe of the same segment (how much faster than the real robot it answers).
+
+Target (issue 3): every action at least 20x faster than real time on the 2-core machine.
+
+Usage:
+    .venv/bin/python scripts/bench_robot.py [--seed 0] [--repeats 2] [--json out.json]
+
+(with tactgp installed, ``make`` does ``pip install -e .``; else ``PYTHONPATH=.``)
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+
+import numpy as np
+
+from tactgp.robot.objects import load_catalogue
+from tactgp.robot.robot import TactileRobot
+from tactgp.robot.scene import generate_scene
+
+# Probes that hit something and probes that cross the whole workspace are timed apart:
+# their mix of free motion and contact differs.
+N_PROBES_PER_DIRECTION = 3
+
+
+def _measure(robot: TactileRobot, fn, timestep: float
+             ) -> tuple[float, float, float, float]:
+    """(simulated s, wall s, steps, CPU s of this process) of one call."""
+    t_sim = robot.sim.time
+    c0 = time.process_time()
+    t0 = time.perf_counter()
+    fn()
+    wall = time.perf_counter() - t0
+    cpu = time.process_time() - c0
+    sim = robot.sim.time - t_sim
+    return sim, wall, sim / timestep, cpu
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--repeats", type=int, default=2)
+    parser.add_argument("--json", default=None, help="write the results here")
+    args = parser.parse_args()
+
+    catalogue = load_catalogue()
+    scene = generate_scene(catalogue, 5, seed=args.seed)
+    robot = TactileRobot(scene, catalogue=catalogue, seed=args.seed)
+    probe_dt = robot.probe_config.timestep
+    action_dt = robot.sim.model.opt.timestep
+    rng = np.random.default_rng(args.seed)
+    rows: dict[str, list[tuple[float, float, float, float]]] = {
+        "probe (dynamic, contact)": [], "probe (dynamic, no contact)": [],
+        "probe (geometric)": [], "press": [], "slide": [], "lift": [],
+    }
+    ws = robot.workspace
+    for _ in range(args.repeats):
+        for d in ws.DIRECTIONS:
+            cands = ws.candidates(d)
+            for c in cands[rng.choice(len(cands), N_PROBES_PER_DIRECTION, replace=False)]:
+                out = {}
+
+                def dyn(d=d, c=c, out=out):
+                    out["p"] = robot.probe(d, c)
+
+                sim, wall, steps, cpu = _measure(robot, dyn, probe_dt)
+                key = ("probe (dynamic, contact)" if out["p"].contact is not None
+                       else "probe (dynamic, no contact)")
+                rows[key].append((sim, wall, steps, cpu))
+                c0, t0 = time.process_time(), time.perf_counter()
+                robot.probe(d, c, mode="geometric")
+                rows["probe (geometric)"].append(
+                    (sim, time.perf_counter() - t0, 0.0, time.process_time() - c0))
+        for obj in scene.objects[:2]:
+            est = robot.true_estimate(obj.label)
+            for name in ("press", "slide", "lift"):
+                rows[name].append(_measure(robot, lambda n=name, e=est: getattr(robot, n)(e),
+                                           action_dt))
+
+    print(f"5-object scene (seed {args.seed}: {[o.name for o in scene.objects]}), "
+          f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}")
+    # Other processes share the 2 cores: the CPU-time columns are what the robot itself
+    # costs, the wall-time columns what this run got.
+    print(f"{'action':28s} {'n':>3s} {'sim s':>7s} {'wall s':>7s} {'cpu s':>7s} "
+          f"{'steps/s':>8s} {'RTF':>6s} {'RTF cpu':>7s}")
+    results = {}
+    for name, vals in rows.items():
+        if not vals:
+            continue
+        sim, wall, steps, cpu = (float(np.sum([v[i] for v in vals])) for i in range(4))
+        rtf, rtf_cpu = sim / wall, sim / cpu
+        sps = steps / wall if steps else float("nan")
+        results[name] = {"n": len(vals), "sim_s": sim, "wall_s": wall, "cpu_s": cpu,
+                         "steps_per_s": sps, "real_time_factor": rtf,
+                         "real_time_factor_cpu": rtf_cpu,
+                         "min_real_time_factor": float(min(v[0] / v[1] for v in vals))}
+        print(f"{name:28s} {len(vals):3d} {sim:7.2f} {wall:7.3f} {cpu:7.3f} {sps:8.0f} "
+              f"{rtf:6.1f} {rtf_cpu:7.1f}")
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(results, fh, indent=2)
+
+
+if __name__ == "__main__":
+    main()

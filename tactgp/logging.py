@@ -1,0 +1,166 @@
+"""Rerun recordings of the simulated tactile robot (rerun-sdk 0.41), for looking, not data.
+
+:class:`RobotLogger` writes an ``.rrd`` file headless (no viewer): the scene once as
+static (table, workspace box, objects as boxes), then, per action, the fingertip forces
+over simulated time (``sim_time``, one column batch per action via ``send_columns``), the
+fingertips' positions over time, the arm's link poses at the start and end of every
+action, and every probe's line and contact point. A blueprint (3-D view beside the force
+plots) is sent with the recording. Figures are computed from result files, never from
+.rrd files: the format promises no compatibility across Rerun versions.
+
+Entity paths (module constants): ``world/table``, ``world/workspace``,
+``world/objects/<name>``, ``world/robot/links/<body>``, ``world/robot/tips/<F>``,
+``world/probes/contacts``, ``world/probes/lines``, ``forces/<F>`` (fx, fy, fz, in the
+sensor frame).
+
+Example:
+    >>> logger = RobotLogger("run.rrd")                       # doctest: +SKIP
+    >>> robot = TactileRobot(scene, logger=logger)            # doctest: +SKIP
+    >>> robot.probe("X+", (0.5, 0.03)); logger.close()        # doctest: +SKIP
+
+Units: SI (metres, newtons, seconds).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import mujoco
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from tactgp.robot.signals import FINGERS, ActionSignals, ProbeSignals
+
+if TYPE_CHECKING:
+    from tactgp.robot.world import World
+
+#: Entity paths.
+TABLE_ENTITY = "world/table"
+WORKSPACE_ENTITY = "world/workspace"
+OBJECTS_ENTITY = "world/objects"
+LINKS_ENTITY = "world/robot/links"
+TIPS_ENTITY = "world/robot/tips"
+CONTACTS_ENTITY = "world/probes/contacts"
+PROBE_LINES_ENTITY = "world/probes/lines"
+FORCES_ENTITY = "forces"
+#: Timeline of simulated time.
+SIM_TIME = "sim_time"
+#: Timeline counting the actions.
+ACTION_INDEX = "action"
+
+
+def _box_of_geom(world: World, geom: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    d, m = world.sim.data, world.sim.model
+    quat = np.empty(4)
+    mujoco.mju_mat2Quat(quat, d.geom_xmat[geom])
+    return d.geom_xpos[geom].copy(), m.geom_size[geom].copy(), quat
+
+
+def _xyzw(quat_wxyz: np.ndarray) -> np.ndarray:
+    return np.asarray([quat_wxyz[1], quat_wxyz[2], quat_wxyz[3], quat_wxyz[0]])
+
+
+class RobotLogger:
+    """Writes one Rerun recording of a robot's run to an ``.rrd`` file.
+
+    Args:
+        path: the ``.rrd`` file to write (its folder is created).
+        application_id: Rerun's application id.
+        recording_id: a fixed recording id (e.g. the run's name); random when None.
+    """
+
+    def __init__(self, path: str | Path, *, application_id: str = "tactgp",
+                 recording_id: str | None = None) -> None:
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.rec = rr.RecordingStream(application_id, recording_id=recording_id)
+        self.rec.save(str(self.path))
+        self.rec.send_blueprint(
+            rrb.Blueprint(
+                rrb.Horizontal(
+                    rrb.Spatial3DView(name="workspace", origin="world"),
+                    rrb.TimeSeriesView(name="fingertip forces", origin=FORCES_ENTITY),
+                    column_shares=[2, 1],
+                ),
+                collapse_panels=True,
+            )
+        )
+        self._contacts: list[np.ndarray] = []
+        self._lines: list[np.ndarray] = []
+        self._actions = 0
+
+    def log_scene(self, world: World) -> None:
+        """The static scene: table, workspace box, objects (their bounding boxes now)."""
+        rec, m = self.rec, world.sim.model
+        world.sim.forward()
+        centre, half, _ = _box_of_geom(world, world.table_geom)
+        rec.log(TABLE_ENTITY, rr.Boxes3D(centers=[centre], half_sizes=[half],
+                                         colors=[[200, 200, 190]]), static=True)
+        ws = world.workspace
+        rec.log(WORKSPACE_ENTITY, rr.Boxes3D(
+            centers=[(ws.lower + ws.upper) / 2], half_sizes=[(ws.upper - ws.lower) / 2],
+            colors=[[80, 160, 255]], fill_mode=rr.components.FillMode.MajorWireframe), static=True)
+        for name, geoms in world.object_geoms.items():
+            boxes = [_box_of_geom(world, g) for g in geoms
+                     if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX]
+            rec.log(f"{OBJECTS_ENTITY}/{name}", rr.Boxes3D(
+                centers=[b[0] for b in boxes], half_sizes=[b[1] for b in boxes],
+                quaternions=[rr.Quaternion(xyzw=_xyzw(b[2])) for b in boxes],
+                labels=[name] + [""] * (len(boxes) - 1)), static=True)
+        self.log_pose(world)
+
+    def log_pose(self, world: World) -> None:
+        """The arm's link and fingertip poses at the current simulated time."""
+        rec, m, d = self.rec, world.sim.model, world.sim.data
+        rec.set_time(SIM_TIME, duration=world.sim.time)
+        bodies = [*world.arm.link_bodies, world.arm.flange_body] if world.arm else []
+        for name in bodies:
+            b = m.body(name).id
+            rec.log(f"{LINKS_ENTITY}/{name}", rr.Transform3D(
+                translation=d.xpos[b], quaternion=rr.Quaternion(xyzw=_xyzw(d.xquat[b]))))
+        rec.log(f"{LINKS_ENTITY}/points", rr.Points3D(
+            [d.xpos[m.body(n).id] for n in bodies] or np.zeros((0, 3)), radii=0.02))
+        for f in FINGERS:
+            s = world.hand.site[f]
+            rec.log(f"{TIPS_ENTITY}/{f}", rr.Transform3D(
+                translation=d.site_xpos[s], mat3x3=d.site_xmat[s].reshape(3, 3)))
+
+    def log_probe(self, world: World, signals: ProbeSignals, start_time: float) -> None:
+        """One probe: finger A's forces over time, its line, its contact point, the pose."""
+        self._actions += 1
+        self.rec.set_time(ACTION_INDEX, sequence=self._actions)
+        if len(signals.time):
+            self.rec.send_columns(
+                f"{FORCES_ENTITY}/A",
+                indexes=[rr.TimeColumn(SIM_TIME, duration=signals.time)],
+                columns=rr.Scalars.columns(scalars=signals.forces),
+            )
+        end = signals.contact if signals.contact is not None else signals.target
+        self._lines.append(np.stack([signals.start, end]))
+        self.rec.set_time(SIM_TIME, duration=max(world.sim.time, start_time))
+        self.rec.log(PROBE_LINES_ENTITY, rr.LineStrips3D(self._lines, radii=0.001))
+        if signals.contact is not None:
+            self._contacts.append(signals.contact)
+            self.rec.log(CONTACTS_ENTITY, rr.Points3D(self._contacts, radii=0.004,
+                                                      colors=[[255, 60, 60]]))
+        self.log_pose(world)
+
+    def log_action(self, world: World, signals: ActionSignals) -> None:
+        """A press, slide or lift: per-finger forces and fingertip paths over time."""
+        self._actions += 1
+        self.rec.set_time(ACTION_INDEX, sequence=self._actions)
+        index = [rr.TimeColumn(SIM_TIME, duration=signals.time)]
+        for i, f in enumerate(FINGERS):
+            self.rec.send_columns(f"{FORCES_ENTITY}/{f}", indexes=index,
+                                  columns=rr.Scalars.columns(scalars=signals.forces[i].T))
+            self.rec.send_columns(
+                f"{TIPS_ENTITY}/{f}", indexes=index,
+                columns=rr.Transform3D.columns(translation=signals.tip_positions[i].T))
+        self.log_pose(world)
+
+    def close(self) -> None:
+        """Flush everything to the file and close the recording."""
+        self.rec.flush()
+        self.rec.disconnect()

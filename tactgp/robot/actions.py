@@ -1,0 +1,818 @@
+"""The three grasping actions of method.md section 2: press, slide and lift.
+
+Each action takes the simulation, a :class:`~tactgp.robot.sim.ToolDriver` that moves the
+wrist, the gripper's handles, the sensor model and the object's estimated pose
+(:class:`~tactgp.robot.signals.ObjectEstimate`), and returns the raw signals
+(:class:`~tactgp.robot.signals.ActionSignals`): sample times, per-finger 3-axis forces,
+fingertip poses, named phases and events. No features are computed here.
+
+Common to all three (Kaboli et al. 2018, §5.1): the wrist is placed above the object's
+centre (for a lift: above the lifting position) with the tool axis straight down and the
+wrist's x across the object's width, so that finger A closes onto one long face and B
+and C, side by side in pinch mode, onto the other. The wrist descends at
+:attr:`GraspOptions.descend_speed` with the fingers pre-closed to
+:attr:`GraspOptions.approach_clearance` off the estimated faces, then closes to light
+contact: at every 50 Hz gripper tick, A advances
+:attr:`GraspOptions.close_counts_per_tick` counts while its newest |f_res| is not above
+the threshold, and B and C (one position in pinch mode) advance together while either is
+not, until every fingertip is above it. Between ticks the servo targets move towards the
+commanded counts at :attr:`GraspOptions.finger_speed`, as a real gripper's internal
+controller does. After the action the hand opens and rises; those samples are recorded
+too (phase "release").
+
+Timing. The loop advances one sensor period (6 steps of 0.5 ms, see
+:mod:`~tactgp.robot.sensors`) at a time: the wrist target is updated and a sample
+recorded every period (333 Hz); the gripper takes commands at the first sample after
+every 20 ms (50 Hz on average).
+
+Placing. Each action starts with :meth:`ToolDriver.reset` at the hover pose and the
+fingers set to the pre-closed opening at once (no dynamics), as between two actions of
+the real robot; everything after that is simulated.
+
+Units: SI (metres, newtons, seconds, radians); quaternions (w, x, y, z).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from tactgp.errors import InvalidInputError, RobotError
+from tactgp.robot import gripper as gr
+from tactgp.robot.gripper import GripperHandles
+from tactgp.robot.sensors import SensorModel, SensorRecorder
+from tactgp.robot.signals import FINGERS, ActionSignals, ObjectEstimate
+from tactgp.robot.sim import Sim, ToolDriver
+
+#: Period of the gripper's commands (s): 50 Hz.
+GRIPPER_PERIOD = 1.0 / gr.COMMAND_RATE_HZ
+#: Fingers commanded as one in pinch mode: A alone, B and C together.
+_PINCH_GROUPS: tuple[tuple[str, ...], ...] = (("A",), ("B", "C"))
+#: Deepest contact accepted right after placing the robot at an action's start (m);
+#: resting contacts (an object on the table) penetrate far less.
+_MAX_RESET_PENETRATION = 0.002
+#: Largest distance between the pose asked of ToolDriver.reset and the wrist's (m).
+_MAX_RESET_ERROR = 0.001
+
+
+@dataclass(frozen=True)
+class GraspOptions:
+    """Settings shared by press, slide and lift.
+
+    Attributes:
+        contact_force: f_t, the light-contact threshold on each fingertip's |f_res| (N).
+        approach_clearance: gap between each dome and its estimated face when the hand
+            descends (m); it absorbs localisation error.
+        hover_clearance: height of the domes' lowest point above the object's top at the
+            start (m).
+        descend_speed: wrist speed while descending and rising (m/s).
+        close_counts_per_tick: counts each finger below the threshold advances per
+            gripper tick: 1 count per 20 ms is 35 mm/s.
+        finger_speed: fastest motion of a finger's servo target (m/s).
+        settle_time: wait after light contact before anything is measured (s).
+        contact_timeout: longest search for light contact (s).
+        min_tip_height: lowest sensor-centre height above the object's base (m); the dome
+            (10 mm) then keeps 3 mm off the table.
+        top_margin: smallest distance of a contact below the object's top (m).
+        wrist_period: how often the wrist target is sent to the tool driver while the
+            wrist moves (s), rounded to whole sensor periods (3 ms). The arm's driver
+            solves IK at every call, which costs more than the physics of a period.
+    """
+
+    contact_force: float = 0.5
+    approach_clearance: float = 0.010
+    hover_clearance: float = 0.030
+    descend_speed: float = 0.10
+    close_counts_per_tick: int = 1
+    finger_speed: float = 0.10
+    settle_time: float = 0.20
+    contact_timeout: float = 5.0
+    min_tip_height: float = 0.013
+    top_margin: float = 0.006
+    wrist_period: float = 0.003
+
+
+@dataclass(frozen=True)
+class PressOptions(GraspOptions):
+    """Pressing (stiffness).
+
+    Attributes:
+        extra_counts: N_eps, counts all fingers close after light contact.
+        contact_height: sensor-centre height above the object's base (m); None: h / 2.
+        press_time: time from the extra closing to the "after" window (s).
+        window: length of the "before" and "after" windows (s).
+    """
+
+    extra_counts: int = 3
+    contact_height: float | None = None
+    press_time: float = 0.30
+    window: float = 0.20
+
+
+@dataclass(frozen=True)
+class SlideOptions(GraspOptions):
+    """Sliding (texture): a vertical slide of the wrist, downwards along the faces.
+
+    The slide starts :attr:`GraspOptions.top_margin` below the object's top and moves
+    down, pressing the object onto the table rather than lifting a light one by friction.
+
+    Attributes:
+        distance: slide length (m).
+        speed: slide speed (m/s), constant from start to end; simulation-notes used 10 mm/s.
+    """
+
+    distance: float = 0.030
+    speed: float = 0.010
+
+
+@dataclass(frozen=True)
+class LiftOptions(GraspOptions):
+    """Lifting (centre of mass) with the linear-slip check and the re-grasp loop.
+
+    Attributes:
+        grip_force: first grip: every fingertip's |f_res| above it (N).
+        grip_increment: added per fingertip at each re-grasp (N).
+        max_tries: grasps before the action fails.
+        lift_height: Delta h (m).
+        lift_speed: mean wrist speed while lifting and putting down (m/s), on a
+            minimum-jerk profile.
+        hold_time: hold at the target height (s); at least slip_window + smoothing.
+        slip_window: Delta t of the slip check (s).
+        slip_threshold: eps, the largest relative change of f_L within slip_window.
+        slip_measure: "contact" (method.md: f_L at any of the three contacts) or "total"
+            (the sum over the contacts: only the linear component). A grasp away from the
+            centre of mass that turns slowly in the fingers moves load between B and C
+            while the total stays; "contact" counts that as a slip and re-grasps harder,
+            "total" leaves rotation to the torque condition.
+        smoothing: samples in the moving mean applied to f_L before the slip check (the
+            sensor noise alone would otherwise trip it on a small f_L).
+        min_load: total f_L (N) below which the object is taken as not carried at all.
+        touchdown_fraction: while the object is put down, it is taken to have touched the
+            table when the total f_L falls below this fraction of its value in the hold.
+        lift_tolerance: how much less than ``lift_height`` the object may have come up (as
+            told by the touchdown) and still count as held (m).
+        contact_height: sensor-centre height above the object's base (m); None: h / 2.
+        grip_settle_time: wait between reaching the grip force and lifting (s).
+        impratio, noslip_iterations, condim: physics options during the lift
+            (simulation-notes: without them a bar pivots in the grasp), restored after.
+    """
+
+    grip_force: float = 0.5
+    grip_increment: float = 0.5
+    max_tries: int = 16
+    lift_height: float = 0.030
+    lift_speed: float = 0.020
+    hold_time: float = 1.5
+    slip_window: float = 1.0
+    slip_threshold: float = 0.25
+    slip_measure: str = "contact"
+    smoothing: int = 10
+    min_load: float = 0.05
+    touchdown_fraction: float = 0.5
+    lift_tolerance: float = 0.005
+    contact_height: float | None = None
+    impratio: float = 10.0
+    noslip_iterations: int = 20
+    condim: int = 4
+    grip_settle_time: float = 0.30
+
+
+def wrist_quat_for_yaw(yaw: float) -> np.ndarray:
+    """Wrist orientation for grasping an object of yaw ``yaw``: tool axis down.
+
+    Wrist x lies across the object's width (A closes along it), y along its length.
+    """
+    c, s = math.cos(yaw), math.sin(yaw)
+    rot = np.array([[-s, c, 0.0], [c, s, 0.0], [0.0, 0.0, -1.0]]).T
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, rot.ravel())
+    return q
+
+
+class _Runner:
+    """Steps the simulation one sensor period at a time, recording every sample.
+
+    Keeps the commanded finger counts and the wrist target; the finger servo targets move
+    towards the commanded counts at ``finger_speed``.
+    """
+
+    def __init__(
+        self,
+        sim: Sim,
+        tool: ToolDriver,
+        hand: GripperHandles,
+        sensor: SensorModel,
+        quat: np.ndarray,
+        finger_speed: float,
+        wrist_period: float,
+    ) -> None:
+        self.sim, self.tool, self.hand = sim, tool, hand
+        self.steps = sensor.decimation(sim.timestep)
+        self.period = self.steps * sim.timestep
+        self.recorder = SensorRecorder(sim, hand, sensor)
+        self.sensor = sensor
+        self.quat = quat
+        self.max_dq = finger_speed * self.period
+        self.wrist_every = max(1, round(wrist_period / self.period))
+        self.counts = {f: round(c) for f, c in hand.counts(sim.data).items()}
+        self.wrist = tool.pose()[0]
+        self._next_tick = sim.time
+        self._actuators = np.array([hand.actuator[f] for f in FINGERS])
+
+    def new_recorder(self) -> None:
+        """Start a fresh recording (a re-grasp's samples replace the failed try's)."""
+        self.recorder = SensorRecorder(self.sim, self.hand, self.sensor)
+
+    def advance(
+        self,
+        duration: float,
+        path: Callable[[float], np.ndarray] | None = None,
+        on_tick: Callable[[np.ndarray], bool] | None = None,
+    ) -> bool:
+        """Run for ``duration`` s; ``path(t)`` gives the wrist position at t into it.
+
+        Returns:
+            True if ``on_tick`` (called at each gripper tick with the newest sample)
+            asked to stop early.
+        """
+        d = self.sim.data
+        act = self._actuators
+        goal = self._goal()
+        ramping = True
+        self.tool.set_target(self.wrist, self.quat)
+        n = max(1, math.ceil(duration / self.period - 1e-9))
+        for k in range(n):
+            if path is not None and k % self.wrist_every == 0:
+                # Where the wrist should be at the next call, so it keeps moving in between.
+                self.wrist = path(min((k + self.wrist_every) * self.period, duration))
+                self.tool.set_target(self.wrist, self.quat)
+            if ramping:
+                cur = d.ctrl[act]
+                gap = goal - cur
+                near = np.abs(gap) <= self.max_dq
+                d.ctrl[act] = np.where(near, goal, cur + np.copysign(self.max_dq, gap))
+                ramping = not near.all()
+            self.sim.step(self.steps)
+            sample = self.recorder.sample()
+            if self.sim.time >= self._next_tick - 1e-9:
+                self._next_tick += GRIPPER_PERIOD
+                if on_tick is not None:
+                    if on_tick(sample):
+                        return True
+                    goal, ramping = self._goal(), True
+        return False
+
+    def _goal(self) -> np.ndarray:
+        """Servo targets (m) of the commanded counts, in :data:`FINGERS` order."""
+        return np.array([self.counts[f] * gr.COUNT_TO_METRE for f in FINGERS])
+
+    def move_wrist(self, target: np.ndarray, speed: float, smooth: bool = True) -> None:
+        """Move the wrist in a straight line to ``target`` at mean speed ``speed``.
+
+        ``smooth`` uses a minimum-jerk profile (peak speed 1.875 x the mean): an abrupt
+        stop would make a held object ring in the grasp and its friction forces
+        oscillate for some 0.2 s. ``smooth=False`` moves at constant speed (the slide).
+        """
+        start = self.wrist.copy()
+        target = np.asarray(target, dtype=float)
+        dist = float(np.linalg.norm(target - start))
+        if dist < 1e-9:
+            return
+        duration = dist / speed
+
+        def path(t: float) -> np.ndarray:
+            u = min(t / duration, 1.0)
+            if smooth:
+                u = u * u * u * (10.0 + u * (-15.0 + 6.0 * u))
+            return start + (target - start) * u
+
+        self.advance(duration, path=path)
+
+    def close_until(self, force: float, timeout: float, step_counts: int) -> dict[str, int]:
+        """Close until every fingertip's |f_res| exceeds ``force``.
+
+        Pinch mode: B and C share one position. At each gripper tick A advances
+        ``step_counts`` if its |f_res| is not above ``force``, and B and C advance together
+        if either is not (moved one at a time, each would push the object off the other).
+
+        Raises:
+            RobotError: if a finger closes fully or ``timeout`` passes first.
+        """
+
+        def tick(sample: np.ndarray) -> bool:
+            low = dict(zip(FINGERS, np.linalg.norm(sample, axis=1) <= force))
+            if not any(low.values()):
+                return True
+            for group in _PINCH_GROUPS:
+                if not any(low[f] for f in group):
+                    continue
+                for f in group:
+                    if self.counts[f] >= gr.MAX_COUNT:
+                        raise RobotError(
+                            f"finger {f} closed fully ({gr.MAX_COUNT} counts) without "
+                            f"reaching {force} N: no object between the fingers where it "
+                            "was estimated"
+                        )
+                    self.counts[f] = min(self.counts[f] + step_counts, gr.MAX_COUNT)
+            return False
+
+        if not self.advance(timeout, on_tick=tick):
+            f_res = np.linalg.norm(self.recorder.latest, axis=1)
+            raise RobotError(
+                f"no light contact ({force} N on every fingertip) within {timeout} s; "
+                f"|f_res| = {dict(zip(FINGERS, np.round(f_res, 3)))} N"
+            )
+        return dict(self.counts)
+
+
+@dataclass(frozen=True)
+class _Plan:
+    """Where a grasp happens (world frame)."""
+
+    quat: np.ndarray
+    xy: np.ndarray
+    base_z: float
+    top_z: float
+    pre_counts: int
+
+
+def _plan(target: ObjectEstimate, options: GraspOptions, offset: float = 0.0) -> _Plan:
+    centre = np.asarray(target.centre, dtype=float)
+    size = np.asarray(target.size, dtype=float)
+    values = [*centre.ravel(), *size.ravel(), float(target.yaw)]
+    if centre.shape != (3,) or size.shape != (3,) or not np.all(np.isfinite(values)):
+        raise InvalidInputError(
+            "object estimate needs a finite 3-vector centre and size and a finite yaw, got "
+            f"{target.centre!r}, {target.size!r}, {target.yaw!r}"
+        )
+    width, height = size[1], size[2]
+    try:
+        pre = math.floor(gr.pinch_counts_for_width(width, options.approach_clearance))
+    except InvalidInputError as exc:
+        raise RobotError(f"cannot grasp the object at {centre.round(3).tolist()}: {exc}") from None
+    axis = np.array([math.cos(target.yaw), math.sin(target.yaw)])
+    return _Plan(
+        quat=wrist_quat_for_yaw(target.yaw),
+        xy=centre[:2] + offset * axis,
+        base_z=float(centre[2] - height / 2),
+        top_z=float(centre[2] + height / 2),
+        pre_counts=pre,
+    )
+
+
+def _wrist_at(plan: _Plan, sensor_z: float) -> np.ndarray:
+    """Wrist position putting the sensor centres at world height ``sensor_z``."""
+    return np.array([plan.xy[0], plan.xy[1], sensor_z + gr.SENSOR_Z])
+
+
+def _contact_z(plan: _Plan, options: GraspOptions, height: float | None) -> float:
+    h = plan.top_z - plan.base_z
+    rel = h / 2 if height is None else height
+    lo, hi = options.min_tip_height, h - options.top_margin
+    if not lo <= rel <= hi:
+        raise RobotError(
+            f"contact height {rel * 1e3:.1f} mm above the base of an object {h * 1e3:.1f} mm "
+            f"tall is outside [{lo * 1e3:.1f}, {hi * 1e3:.1f}] mm"
+        )
+    return plan.base_z + rel
+
+
+def _start(
+    sim: Sim,
+    tool: ToolDriver,
+    hand: GripperHandles,
+    sensor: SensorModel,
+    plan: _Plan,
+    options: GraspOptions,
+) -> _Runner:
+    """Reset to the hover pose with the fingers pre-closed.
+
+    Raises:
+        RobotError: if the robot, placed there, intersects anything (e.g. an arm link
+            through a neighbouring object): stepping on would blow the contact apart.
+    """
+    hover_z = plan.top_z + options.hover_clearance + gr.DOME_RADIUS
+    hover = _wrist_at(plan, hover_z)
+    tool.reset(hover, plan.quat)
+    hand.set_posture(sim.data, {f: plan.pre_counts for f in FINGERS})
+    sim.forward()
+    placed = tool.pose()[0]
+    if np.linalg.norm(placed - hover) > _MAX_RESET_ERROR:
+        raise RobotError(
+            f"the tool driver's reset left the wrist at {placed.round(4).tolist()} instead of "
+            f"{hover.round(4).tolist()}: reset must place the wrist at once (a mocap driver "
+            "must also move a wrist welded to its mocap body)"
+        )
+    m, d = sim.model, sim.data
+    for c in d.contact[: d.ncon]:
+        if c.dist < -_MAX_RESET_PENETRATION:
+            a, b = (m.body(m.geom_bodyid[g]).name for g in c.geom)
+            raise RobotError(
+                f"placed above the object at {plan.xy.round(3).tolist()}, {a!r} penetrates "
+                f"{b!r} by {-c.dist * 1e3:.1f} mm: the pose is not reachable without collision"
+            )
+    return _Runner(
+        sim, tool, hand, sensor, plan.quat, options.finger_speed, options.wrist_period
+    )
+
+
+def _grasp(run: _Runner, plan: _Plan, sensor_z: float, options: GraspOptions) -> dict[str, int]:
+    """Descend to ``sensor_z`` and close to light contact; phases approach, contact."""
+    run.recorder.mark("approach")
+    run.move_wrist(_wrist_at(plan, sensor_z), options.descend_speed)
+    run.recorder.mark("contact")
+    return run.close_until(
+        options.contact_force, options.contact_timeout, options.close_counts_per_tick
+    )
+
+
+def _release(run: _Runner, plan: _Plan, options: GraspOptions) -> None:
+    """Open to the pre-closed opening and rise to the hover height; phase release."""
+    run.recorder.mark("release")
+    run.counts = {f: plan.pre_counts for f in FINGERS}
+    run.advance(options.settle_time)
+    hover_z = plan.top_z + options.hover_clearance + gr.DOME_RADIUS
+    run.move_wrist(_wrist_at(plan, hover_z), options.descend_speed)
+
+
+def press(
+    sim: Sim,
+    tool: ToolDriver,
+    hand: GripperHandles,
+    sensor: SensorModel,
+    target: ObjectEstimate,
+    options: PressOptions | None = None,
+) -> ActionSignals:
+    """Press the object: light contact, then N_eps more counts (stiffness, §5.1.1).
+
+    Phases: approach, contact (closing to light contact), settle, before (window at light
+    contact), press (the extra counts and their settling), after (window), release.
+    The stiffness feature compares |f_res| in "after" with "before".
+
+    Light contact overshoots on stiff pads: a count is 0.71 mm, so the last count before
+    the threshold can add up to 0.71 mm x the pad stiffness (measured "before" on finger A:
+    0.7 N at 500 N/m, 4.2 N at 8000 N/m); the change after N_eps counts is unaffected.
+    The yaw estimate must be good to about 3 degrees: B and C share one position, so a yaw
+    error leaves one of them short of the face (50 mm apart: 2.6 mm at 3 degrees) until the
+    other has turned the object; at 3 degrees the force change was 5 % high, at 4.6
+    degrees the pad bottomed out and the sensors saturated.
+
+    Args:
+        sim: the simulation.
+        tool: moves the wrist.
+        hand: the gripper's handles.
+        sensor: the fingertip sensor model.
+        target: the object's estimated pose and size.
+        options: press settings.
+
+    Returns:
+        The raw signals; events: ``contact_counts`` and ``pressed_counts`` (per finger),
+        ``contact_height`` (sensor-centre height, m, world).
+
+    Raises:
+        RobotError: if the object is wider than the opening, too low, or not met.
+    """
+    o = options if options is not None else PressOptions()
+    plan = _plan(target, o)
+    z = _contact_z(plan, o, o.contact_height)
+    run = _start(sim, tool, hand, sensor, plan, o)
+    contact = _grasp(run, plan, z, o)
+    run.recorder.mark("settle")
+    run.advance(o.settle_time)
+    run.recorder.mark("before")
+    run.advance(o.window)
+    run.recorder.mark("press")
+    run.counts = {f: min(c + o.extra_counts, gr.MAX_COUNT) for f, c in contact.items()}
+    pressed = dict(run.counts)
+    run.advance(o.press_time)
+    run.recorder.mark("after")
+    run.advance(o.window)
+    _release(run, plan, o)
+    return run.recorder.signals(
+        "press",
+        {"contact_counts": contact, "pressed_counts": pressed, "contact_height": z},
+    )
+
+
+def slide(
+    sim: Sim,
+    tool: ToolDriver,
+    hand: GripperHandles,
+    sensor: SensorModel,
+    target: ObjectEstimate,
+    options: SlideOptions | None = None,
+) -> ActionSignals:
+    """Slide the fingertips down the object's long faces (texture, §5.1.2).
+
+    Light contact near the top, then the wrist moves straight down by ``distance`` at
+    ``speed`` while the fingers hold their light-contact counts.
+
+    Phases: approach, contact, settle, slide, release.
+
+    Args:
+        sim, tool, hand, sensor, target: as for :func:`press`.
+        options: slide settings.
+
+    Returns:
+        The raw signals; events: ``contact_counts``, ``start_height`` and ``end_height``
+        (sensor-centre heights, m, world), ``speed`` (m/s).
+
+    Raises:
+        RobotError: if the object is wider than the opening, too low for the slide
+            (it needs ``distance`` + ``top_margin`` + ``min_tip_height`` of height), or
+            not met.
+    """
+    o = options if options is not None else SlideOptions()
+    plan = _plan(target, o)
+    h = plan.top_z - plan.base_z
+    start_rel = h - o.top_margin
+    if start_rel - o.distance < o.min_tip_height:
+        raise RobotError(
+            f"an object {h * 1e3:.1f} mm tall is too low for a {o.distance * 1e3:.0f} mm slide: "
+            f"it needs {(o.distance + o.top_margin + o.min_tip_height) * 1e3:.1f} mm"
+        )
+    z0 = plan.base_z + start_rel
+    run = _start(sim, tool, hand, sensor, plan, o)
+    contact = _grasp(run, plan, z0, o)
+    run.recorder.mark("settle")
+    run.advance(o.settle_time)
+    run.recorder.mark("slide")
+    run.move_wrist(_wrist_at(plan, z0 - o.distance), o.speed, smooth=False)
+    _release(run, plan, o)
+    return run.recorder.signals(
+        "slide",
+        {
+            "contact_counts": contact,
+            "start_height": z0,
+            "end_height": z0 - o.distance,
+            "speed": o.speed,
+        },
+    )
+
+
+def _moving_mean(x: np.ndarray, n: int) -> np.ndarray:
+    """Moving mean along the last axis (valid part only)."""
+    if n <= 1:
+        return x
+    c = np.cumsum(x, axis=-1)
+    c = np.concatenate([np.zeros((*x.shape[:-1], 1)), c], axis=-1)
+    return (c[..., n:] - c[..., :-n]) / n
+
+
+def linear_slip(
+    lifting_force: np.ndarray,
+    samples_per_window: int,
+    threshold: float,
+    smoothing: int,
+    min_load: float,
+    min_share: float = 0.1,
+) -> dict[str, Any]:
+    """The linear-slip check of method.md section 2 on the hold phase.
+
+    f_L, the world-Z component of each contact force, is smoothed by a moving mean; a slip
+    is reported when, at any finger, |f_L(t0 + tau) - f_L(t0)| > eps |f_L(t0)| for some
+    tau in (0, Delta t], t0 being the time the target height is reached, or when the
+    fingers together carry less than ``min_load`` at t0.
+
+    Our addition: a contact that carries almost nothing (B or C when the grasp is off the
+    centre of mass) would trip the relative test on a few hundredths of a newton, so each
+    change is taken relative to at least ``min_share`` of the total load.
+
+    Args:
+        lifting_force: `F x T` f_L from the moment the target height is reached (N), per
+            contact (F = 3) or their sum (F = 1, named "total" in the result).
+        samples_per_window: samples in Delta t.
+        threshold: eps.
+        smoothing: samples of the moving mean.
+        min_load: smallest total f_L at t0 taken as carrying the object (N).
+        min_share: the floor of the reference, as a fraction of the total |f_L(t0)|.
+
+    Returns:
+        {"slip": bool, "finger": the finger with the largest relative change,
+        "relative_change": `F` the largest |change| / reference per finger,
+        "reference": `F` f_L(t0) (N)}.
+    """
+    fl = _moving_mean(np.asarray(lifting_force, dtype=float), smoothing)
+    if fl.shape[-1] < samples_per_window + 1:
+        raise InvalidInputError(
+            f"the slip check needs {samples_per_window + smoothing} hold samples, got "
+            f"{np.asarray(lifting_force).shape[-1]}"
+        )
+    ref = fl[:, 0]
+    change = np.max(np.abs(fl[:, 1 : samples_per_window + 1] - ref[:, None]), axis=1)
+    floor = max(min_share * float(np.abs(ref).sum()), 1e-12)
+    rel = change / np.maximum(np.abs(ref), floor)
+    i = int(np.argmax(rel))
+    slip = bool(rel[i] > threshold or ref.sum() < min_load)
+    names = FINGERS if len(rel) == len(FINGERS) else ("total",)
+    return {
+        "slip": slip,
+        "finger": names[i],
+        "relative_change": dict(zip(names, rel.tolist())),
+        "reference": dict(zip(names, ref.tolist())),
+    }
+
+
+def touchdown_height(
+    lifting_force: np.ndarray,
+    descent: np.ndarray,
+    hold_load: float,
+    fraction: float,
+    smoothing: int,
+) -> float:
+    """How high the object had come up, told by when it touches the table on the way down.
+
+    A carried object keeps loading the fingers while it is lowered, until it touches the
+    table; then the table takes its weight and f_L collapses. One that stayed on the table
+    (slipped through the fingers during the lift) unloads them at once, so the wrist's
+    descent at the collapse is the height the object had really risen.
+
+    Args:
+        lifting_force: `F x T` f_L during the put-down (N).
+        descent: `T` how far the fingertips have come down since the put-down began (m).
+        hold_load: total f_L while held (N).
+        fraction: the collapse: total f_L below ``fraction * hold_load``.
+        smoothing: samples of the moving mean applied to the total f_L.
+
+    Returns:
+        The descent at the collapse (m), or the whole descent if f_L never collapsed.
+    """
+    total = _moving_mean(np.asarray(lifting_force, dtype=float).sum(axis=0), smoothing)
+    below = np.flatnonzero(total < fraction * hold_load)
+    if below.size == 0:
+        return float(descent[-1])
+    # The moving mean at index i covers samples i .. i + smoothing - 1.
+    return float(descent[below[0] + smoothing - 1])
+
+
+def lift(
+    sim: Sim,
+    tool: ToolDriver,
+    hand: GripperHandles,
+    sensor: SensorModel,
+    target: ObjectEstimate,
+    position: float = 0.0,
+    options: LiftOptions | None = None,
+) -> ActionSignals:
+    """Pinch-grasp at ``position`` along the length, lift, hold, check slip (§5.1.3).
+
+    Finger A touches one long face at ``position`` (m from the centre along the length,
+    +along the yaw direction), B and C the other face, symmetric about it. Each try closes
+    until every fingertip's |f_res| exceeds the grip force, lifts by ``lift_height``,
+    holds, and puts the object down. The try failed if :func:`linear_slip` reports a slip
+    in the hold, or if the object "slipped out": :func:`touchdown_height` says it came up
+    less than ``lift_height - lift_tolerance`` (an object too heavy for the grip stays on
+    the table while the fingers slide up its faces, and f_L alone stays steady through the
+    hold, so the paper's check would pass it). Then the hand opens and the next try grips
+    ``grip_increment`` harder. The lift's physics options
+    (impratio, noslip iterations, fingertip condim) are set on ``sim.model`` for the
+    action and restored afterwards, also on failure.
+
+    Phases (of the successful try): approach (first try only), contact (closing to the
+    grip force), settle, lift, hold, put_down, release.
+
+    Args:
+        sim, tool, hand, sensor, target: as for :func:`press`.
+        position: A's offset from the object's centre along its length (m); B sits
+            :data:`~tactgp.robot.gripper.BC_HALF_SPACING` further along +length, C as far
+            back.
+        options: lift settings.
+
+    Returns:
+        The signals of the try that held; events: ``position`` (m), ``grip_force`` (N),
+        ``tries`` (count), ``attempts`` (per try: grip force, counts at the grip, and the
+        :func:`linear_slip` result), ``contact_height`` (sensor-centre height, m, world).
+
+    Raises:
+        RobotError: if the position leaves B or C off the object, the object is too wide
+            or low, or no try holds it within ``max_tries``.
+    """
+    o = options if options is not None else LiftOptions()
+    length = float(np.asarray(target.size, dtype=float)[0])
+    reach = length / 2 - gr.BC_HALF_SPACING - gr.DOME_RADIUS
+    if not abs(position) <= reach:
+        raise RobotError(
+            f"lifting position {position * 1e3:.1f} mm from the centre leaves B or C off an "
+            f"object {length * 1e3:.0f} mm long: it must lie within +-{reach * 1e3:.1f} mm"
+        )
+    if o.slip_measure not in ("contact", "total"):
+        raise InvalidInputError(
+            f"slip_measure must be 'contact' or 'total', got {o.slip_measure!r}"
+        )
+    if o.hold_time < o.slip_window + o.smoothing / sensor.sample_rate(sim.timestep):
+        raise InvalidInputError(
+            f"hold_time {o.hold_time} s must cover slip_window {o.slip_window} s plus the "
+            "smoothing window"
+        )
+    plan = _plan(target, o, offset=position)
+    z = _contact_z(plan, o, o.contact_height)
+    opt = sim.model.opt
+    saved = (opt.impratio, opt.noslip_iterations, sim.model.geom_condim.copy())
+    try:
+        opt.impratio = o.impratio
+        opt.noslip_iterations = o.noslip_iterations
+        for f in FINGERS:
+            sim.model.geom_condim[hand.tip_geom[f]] = o.condim
+        return _lift_tries(sim, tool, hand, sensor, plan, z, position, o)
+    finally:
+        opt.impratio, opt.noslip_iterations = saved[0], saved[1]
+        sim.model.geom_condim[:] = saved[2]
+
+
+def _lift_tries(
+    sim: Sim,
+    tool: ToolDriver,
+    hand: GripperHandles,
+    sensor: SensorModel,
+    plan: _Plan,
+    z: float,
+    position: float,
+    o: LiftOptions,
+) -> ActionSignals:
+    run = _start(sim, tool, hand, sensor, plan, o)
+    window = round(o.slip_window / run.period)
+    attempts: list[dict[str, Any]] = []
+    grip = o.grip_force
+    for attempt in range(o.max_tries):
+        if grip * 2 > sensor.config.normal_range:
+            raise RobotError(
+                f"re-grasp {attempt + 1} would need {grip:.2f} N per fingertip, beyond what "
+                f"the sensors measure ({sensor.config.normal_range} N on finger A, which "
+                "carries twice B's): the object is not held"
+            )
+        if attempt == 0:
+            run.recorder.mark("approach")
+            run.move_wrist(_wrist_at(plan, z), o.descend_speed)
+        else:
+            run.new_recorder()
+        run.recorder.mark("contact")
+        counts = run.close_until(grip, o.contact_timeout, o.close_counts_per_tick)
+        run.recorder.mark("settle")
+        run.advance(o.grip_settle_time)
+        run.recorder.mark("lift")
+        run.move_wrist(_wrist_at(plan, z + o.lift_height), o.lift_speed)
+        run.recorder.mark("hold")
+        hold_start = len(run.recorder)
+        run.advance(o.hold_time)
+        fl = run.recorder.world_forces_since(hold_start)[:, :, 2].T
+        measured = fl if o.slip_measure == "contact" else fl.sum(axis=0, keepdims=True)
+        check = linear_slip(measured, window, o.slip_threshold, o.smoothing, o.min_load)
+        hold_load = float(fl[:, -o.smoothing * 5 :].sum(axis=0).mean())
+        run.recorder.mark("put_down")
+        down_start = len(run.recorder)
+        run.move_wrist(_wrist_at(plan, z), o.lift_speed)
+        tip_z = run.recorder.tip_heights_since(down_start)
+        risen = touchdown_height(
+            run.recorder.world_forces_since(down_start)[:, :, 2].T,
+            tip_z[0] - tip_z,
+            hold_load,
+            o.touchdown_fraction,
+            o.smoothing,
+        )
+        slipped_out = risen < o.lift_height - o.lift_tolerance
+        check = {**check, "risen": risen, "slipped_out": slipped_out}
+        check["slip"] = check["slip"] or slipped_out
+        attempts.append({"grip_force": grip, "counts": counts, **check})
+        if not check["slip"]:
+            _release(run, plan, o)
+            return run.recorder.signals(
+                "lift",
+                {
+                    "position": position,
+                    "grip_force": grip,
+                    "tries": attempt + 1,
+                    "attempts": attempts,
+                    "contact_height": z,
+                },
+            )
+        run.recorder.mark("open")
+        run.counts = {f: plan.pre_counts for f in FINGERS}
+        run.advance(o.settle_time)
+        grip += o.grip_increment
+    last = attempts[-1]
+    raise RobotError(
+        f"lift at {position * 1e3:.1f} mm: the object slipped in all {o.max_tries} tries "
+        f"(last grip {last['grip_force']:.2f} N per fingertip; it came up "
+        f"{last['risen'] * 1e3:.1f} of {o.lift_height * 1e3:.0f} mm; largest relative change "
+        f"of f_L in the hold {max(last['relative_change'].values()):.2f}, "
+        f"eps = {o.slip_threshold})"
+    )
+
+
+__all__ = [
+    "GraspOptions",
+    "LiftOptions",
+    "PressOptions",
+    "SlideOptions",
+    "lift",
+    "linear_slip",
+    "press",
+    "slide",
+    "touchdown_height",
+    "wrist_quat_for_yaw",
+]

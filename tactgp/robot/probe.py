@@ -1,0 +1,505 @@
+"""The probe (exploratory action t_n of Algorithm 1), dynamic and geometric, and the
+reachability of the probe segments.
+
+One probe (method.md section 1, Kaboli et al. 2018 §4): finger A stretched out, B and C
+closed (:data:`tactgp.robot.gripper.PROBING_POSTURE`), tool axis straight down, finger A's
+sensor facing the direction d. Its leading point (the point of the fingertip dome that
+leads along d) is placed at p_start on the start plane and moved in a straight line
+towards p_target. Contact is declared at the first sensor sample (333 Hz) whose
+resultant |f_res| on finger A exceeds delta = 0.5 N; the contact point is the dome's
+leading point along d at that sample (not the sensor's centre, 10 mm behind it), and the
+depth is its distance from the start plane along d. The finger then retreats to p_start.
+Without contact the depth is the workspace's full width and the contact is None.
+
+:func:`dynamic_probe` simulates this at :attr:`ProbeConfig.speed` (0.02 m/s): the arm's
+joint path for the straight line is solved by the closed-form IK every
+:attr:`ProbeConfig.path_resolution` metres (:class:`ProbeJointPath`, lazily, on
+:data:`PROBE_BRANCH`) and interpolated in joint space at every sensor sample, which keeps
+the leading point within micrometres of the line and avoids an IK solve per sample. On
+contact the arm stops (its target jumps :attr:`ProbeConfig.stop_backoff` behind the
+contact) and retreats at :attr:`ProbeConfig.retreat_speed` (0.2 m/s). The transit between probes is
+not simulated: the arm is placed at the start pose at once (the real robot lifts over the
+workspace in between), then settles for :attr:`ProbeConfig.settle_time`. Finger A's
+force samples of the settling, the approach and the retreat are returned. The probe's
+physics step is 1.5 ms (:attr:`ProbeConfig.timestep`), restored afterwards.
+
+:func:`geometric_probe` is the fast stand-in for large sweeps: it sweeps the dome (a
+sphere) along the line against the objects' box geoms, exactly (the first touch of the
+sphere and each box, vectorised over boxes). It ignores the arm's dynamics, the contact's
+compliance, the pads' give and the push a dynamic probe gives an object; a test shows it
+agrees with the dynamic probe within 2 mm. Over 48 random probes in two random 5-object
+scenes both found the same 32 contacts; the dynamic depth was longer by a median of
+0.3 mm and at most 2.1 mm (the pad's give at 0.5 N, up to 1 mm on foam's 500 N/m). A
+dome that only grazes an object (passes within 0.5 mm of it) is ill-conditioned in both:
+micrometres decide.
+
+:func:`segment_reachability` checks that the arm can follow a probe segment: one IK
+branch valid along the whole line, clear of the wrist (|sin q5|) and elbow (|sin q3|)
+singularities, the wrist away from the base axis, links and palm above the table.
+
+Units: SI (metres, seconds, newtons, radians).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from tactgp.errors import ConfigError, RobotError
+from tactgp.robot import arm as arm_mod
+from tactgp.robot import gripper as gripper_mod
+from tactgp.robot.kinematics import (
+    WORKING_BRANCHES,
+    ArmKinematics,
+    ArmToolDriver,
+    dh_transform,
+    wrap_near,
+)
+from tactgp.robot.sensors import SensorConfig, SensorModel
+from tactgp.robot.signals import ProbeSignals
+from tactgp.robot.workspace import Workspace
+from tactgp.robot.world import World, probing_wrist_pose, probing_wrist_rotation
+
+#: Contact threshold on finger A's resultant force, delta of method.md (N).
+CONTACT_THRESHOLD = 0.5
+
+#: The IK branch the probes use (row of :meth:`ArmKinematics.ik_all`): shoulder +, wrist
+#: flipped, elbow up. It is valid along all 328 segments (docs/reachability.md); the
+#: other branch that is (row 5) is the same arm posture with q4, q5, q6 re-expressed.
+PROBE_BRANCH = WORKING_BRANCHES[0]
+
+#: Sensor samples between two divergence checks of the dynamic probe (30 ms at 1 ms).
+CHECK_EVERY = 10
+
+#: Reachability margins (simulation-notes, "Reaching the 328 probe segments").
+MIN_SIN_Q5 = 0.2
+MIN_SIN_Q3 = 0.2
+MIN_WRIST_RADIUS = 0.10
+#: Samples per segment in the reachability check.
+REACH_SAMPLES = 101
+
+# Iterations of the geometric probe's ternary search and bisection: 0.64 m shrinks below
+# 1e-9 m after 60 ternary steps ((2/3)^60) and far below it after 60 bisections.
+_SEARCH_ITERATIONS = 60
+# A dome that passes within this distance of a box counts as touching it (m). The
+# simulated dome rides up to about 0.4 mm below the ideal line (the servos sag under the
+# hand's weight) and objects sink micrometres into the table, so a dome that grazes the
+# top of an object exactly as tall as the dome's bottom (a 50 mm object under the 60 mm
+# level) touches in the dynamic probe; with this tolerance it does in both.
+_TOUCH_TOLERANCE = 5e-4
+
+
+@dataclass(frozen=True)
+class ProbeConfig:
+    """Settings of the dynamic probe.
+
+    Attributes:
+        speed: approach speed of the leading point along d (m/s). At 0.02 m/s the tip
+            moves 0.06 mm between two 333 Hz samples, the contact force peaks at 1-3 N and
+            a probe pushes the object it meets by 0.03-0.07 mm; at 0.05 m/s the peak was
+            4-5 N and the push 0.2-0.5 mm, which over the dozens of probes an object
+            takes in an exploration would move it by centimetres.
+        retreat_speed: speed of the retreat to p_start (m/s).
+        threshold: contact threshold delta on |f_res| of finger A (N).
+        settle_time: time at rest at the start pose before moving (s).
+        path_resolution: spacing of the IK samples of the joint path (m).
+        stop_backoff: on contact the target jumps this far behind the contact point along
+            d before the retreat (m).
+        timestep: physics timestep during the probe (s), restored afterwards. 1.5 ms
+            costs a third of the 0.5 ms that slides need (the 333 Hz sensor is then every
+            2nd step); the probe tests show contacts within 2 mm at this step.
+    """
+
+    speed: float = 0.02
+    retreat_speed: float = 0.2
+    threshold: float = CONTACT_THRESHOLD
+    settle_time: float = 0.03
+    path_resolution: float = 0.01
+    stop_backoff: float = 0.002
+    timestep: float = 0.0015
+
+    def __post_init__(self) -> None:
+        for name in ("speed", "retreat_speed", "threshold", "path_resolution", "timestep"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise ConfigError(f"probe {name} must be positive, got {v!r}")
+        if not (np.isfinite(self.settle_time) and self.settle_time >= 0):
+            raise ConfigError(f"probe settle_time must be >= 0 s, got {self.settle_time!r}")
+
+
+def _segment(ws: Workspace, direction: str, candidate: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    c = np.asarray(candidate, dtype=float)
+    return (ws.start_point(direction, c), ws.target_point(direction, c),
+            ws.direction_vector(direction), ws.width(direction))
+
+
+def flange_line(direction: str, start: np.ndarray, target: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Flange start, flange end `3` and rotation `3 x 3` for a leading-point segment."""
+    v = Workspace.direction_vector(direction)
+    R = probing_wrist_rotation(v)
+    lead, _ = gripper_mod.probing_tip_in_wrist()
+    return start - R @ lead, target - R @ lead, R
+
+
+class ProbeJointPath:
+    """Joints along a probe segment on :data:`PROBE_BRANCH`, solved lazily.
+
+    Samples (every ``resolution`` metres of the segment, ends included) are solved by the
+    closed-form IK when first needed, each continuous with the one before, so a probe that
+    stops early pays only for the part it travelled.
+
+    Args:
+        kin: the arm's kinematics.
+        direction: the probe direction.
+        start: `3` leading-point start.
+        target: `3` leading-point target.
+        n: number of samples.
+
+    Raises:
+        RobotError: if the start is out of reach on the probing branch.
+    """
+
+    def __init__(self, kin: ArmKinematics, direction: str, start: np.ndarray,
+                 target: np.ndarray, n: int) -> None:
+        self.kin, self.direction, self.n = kin, direction, n
+        self.start, self.target = start, target
+        self._f0, self._f1, self._R = flange_line(direction, start, target)
+        q0 = kin.ik_all(self._f0, self._R, (PROBE_BRANCH,))[PROBE_BRANCH]
+        if np.isnan(q0).any():
+            raise RobotError(
+                f"probe start {np.round(start, 4).tolist()} facing {direction} is out of "
+                "the arm's reach on the probing branch"
+            )
+        self._q = [wrap_near(q0, np.zeros(6))]
+
+    def __getitem__(self, i: int) -> np.ndarray:
+        while len(self._q) <= i:
+            k = len(self._q)
+            p = self._f0 + (self._f1 - self._f0) * k / (self.n - 1)
+            try:
+                q = self.kin.ik_branch(p, self._R, PROBE_BRANCH, self._q[-1], max_jump=0.2)
+            except RobotError as exc:
+                raise RobotError(
+                    f"probe segment {np.round(self.start, 4).tolist()} -> "
+                    f"{np.round(self.target, 4).tolist()} ({self.direction}) cannot be "
+                    f"followed: {exc}"
+                ) from None
+            self._q.append(q)
+        return self._q[i]
+
+    def at(self, u: float) -> np.ndarray:
+        """`6` joints at fraction ``u`` in [0, 1] of the segment (linear between samples)."""
+        x = u * (self.n - 1)
+        i = min(int(x), self.n - 2)
+        return self[i] + (x - i) * (self[i + 1] - self[i])
+
+    def all(self) -> np.ndarray:
+        """`n x 6` every sample."""
+        return np.asarray([self[i] for i in range(self.n)])
+
+
+def _touched_object(world: World) -> str | None:
+    """The object finger A's dome touches now: the one with the largest normal force on
+    the dome among its contacts (ground truth for evaluation), or None."""
+    m, data = world.sim.model, world.sim.data
+    dome = world.hand.tip_geom["A"]
+    best, best_force = None, 0.0
+    wrench = np.zeros(6)
+    for i in range(data.ncon):
+        c = data.contact[i]
+        if dome not in (c.geom1, c.geom2):
+            continue
+        other = c.geom2 if c.geom1 == dome else c.geom1
+        mujoco.mj_contactForce(m, data, i, wrench)
+        if world.geom_objects[other] is not None and wrench[0] > best_force:
+            best, best_force = world.geom_objects[other], float(wrench[0])
+    return best
+
+
+def _lead_point(world: World, d: np.ndarray) -> np.ndarray:
+    site = world.hand.site["A"]
+    return world.sim.data.site_xpos[site] + gripper_mod.DOME_RADIUS * d
+
+
+def dynamic_probe(
+    world: World,
+    direction: str,
+    candidate: np.ndarray,
+    *,
+    sensor: SensorModel | None = None,
+    config: ProbeConfig | None = None,
+) -> ProbeSignals:
+    """Simulate one probe from the start plane of ``direction`` at ``candidate``.
+
+    Args:
+        world: the world (arm or mocap mount).
+        direction: one of :data:`tactgp.robot.workspace.DIRECTIONS`.
+        candidate: `2` start-plane coordinates (see :meth:`Workspace.candidates`).
+        sensor: the fingertip sensor model (noise, range); noise-free when omitted.
+        config: speeds and threshold.
+
+    Returns:
+        The probe's signals: finger A's force samples (sensor frame) over the approach
+        and retreat, the contact point (or None) and the depth.
+
+    Raises:
+        RobotError: if the segment is out of reach.
+        PhysicsDivergenceError: if the simulation diverges (no data is returned).
+    """
+    cfg = config if config is not None else ProbeConfig()
+    sensor = sensor if sensor is not None else SensorModel(SensorConfig(noise_std=0.0))
+    saved_timestep = world.sim.model.opt.timestep
+    world.sim.model.opt.timestep = cfg.timestep
+    try:
+        return _dynamic_probe(world, direction, candidate, sensor, cfg)
+    finally:
+        world.sim.model.opt.timestep = saved_timestep
+
+
+def _dynamic_probe(world: World, direction: str, candidate: np.ndarray,
+                   sensor: SensorModel, cfg: ProbeConfig) -> ProbeSignals:
+    sim, hand = world.sim, world.hand
+    start, target, d, width = _segment(world.workspace, direction, candidate)
+    dec = sensor.decimation(sim.timestep)
+    dt = dec * sim.timestep
+
+    arm_path = None
+    if isinstance(world.tool, ArmToolDriver):
+        n = int(np.ceil(width / cfg.path_resolution)) + 1
+        arm_path = ProbeJointPath(world.kinematics, direction, start, target, n)
+        world.tool.set_joints(arm_path[0], PROBE_BRANCH)
+    else:
+        world.place_wrist(*probing_wrist_pose(d, start))
+    hand.set_posture(sim.data, gripper_mod.PROBING_POSTURE)
+    sim.forward()
+
+    def command(s: float) -> None:
+        if arm_path is not None:
+            world.tool.command_joints(arm_path.at(s / width))
+        else:
+            world.tool.set_target(*probing_wrist_pose(d, start + s * d))
+
+    times: list[float] = []
+    forces: list[np.ndarray] = []
+
+    model, data = sim.model, sim.data
+
+    def tick() -> np.ndarray:
+        # Sim.check costs about as much as the physics steps of one sample: it runs
+        # every CHECK_EVERY samples, at contact and at the end. A divergence leaves its
+        # warning counter (or NaN) behind, so it is still caught before the probe
+        # returns anything, and before a contact is accepted.
+        for _ in range(dec):
+            mujoco.mj_step(model, data)
+        if len(times) % CHECK_EVERY == 0:
+            sim.check()
+        f = sensor.read(hand.raw_forces(data))[0]
+        times.append(sim.time - sim.timestep)
+        forces.append(f)
+        return f
+
+    command(0.0)
+    for _ in range(round(cfg.settle_time / dt)):
+        tick()
+    contact = None
+    contact_object = None
+    s = 0.0
+    t0 = sim.time
+    while True:
+        s = min(cfg.speed * (sim.time - t0 + dt), width)
+        command(s)
+        f = tick()
+        if float(np.linalg.norm(f)) > cfg.threshold:
+            sim.check()
+            contact = _lead_point(world, d).copy()
+            contact_object = _touched_object(world)
+            # Stop on contact, as a real arm's contact stop does: the servo targets run
+            # ahead of the arm by its tracking lag (0.4 mm at 0.02 m/s), and the stiff
+            # servos would press that far into the object, tens of newtons.
+            s = max(float(np.dot(contact - start, d)) - cfg.stop_backoff, 0.0)
+            break
+        if s >= width:
+            break
+    # Retreat along the line to the start plane.
+    while s > 0.0:
+        s = max(s - cfg.retreat_speed * dt, 0.0)
+        command(s)
+        tick()
+    sim.check()
+    depth = width if contact is None else float(np.dot(contact - start, d))
+    return ProbeSignals(
+        start=start, direction=d, target=target, contact=contact, depth=depth,
+        time=np.asarray(times), forces=np.asarray(forces).reshape(-1, 3), mode="dynamic",
+        contact_object=contact_object,
+    )
+
+
+def _swept_sphere_boxes(centre: np.ndarray, d: np.ndarray, length: float, radius: float,
+                        box_pos: np.ndarray, box_rot: np.ndarray, box_half: np.ndarray
+                        ) -> tuple[float, int]:
+    """Distance a sphere travels along ``d`` from ``centre`` until it first touches a box.
+
+    Exact: with f_b(t) = dist(centre + t d, box b) - radius, which is convex in t (the
+    distance to a convex set along a line), the first touch is the first root of f_b. Each
+    box's minimum over [0, length] is found by ternary search, then the root before it by
+    bisection, for all boxes at once.
+
+    Returns:
+        (the travel (m), the index of the box touched first), or (inf, -1) when no box is
+        touched within ``length``.
+    """
+    if len(box_pos) == 0:
+        return np.inf, -1
+    # Ray in every box's frame: o_b + t v_b.
+    o = np.einsum("bji,bj->bi", box_rot, centre[None] - box_pos)
+    v = np.einsum("bji,j->bi", box_rot, d)
+
+    def f(t: np.ndarray) -> np.ndarray:
+        p = np.abs(o + t[:, None] * v) - box_half
+        return np.linalg.norm(np.maximum(p, 0.0), axis=1) - radius
+
+    lo = np.zeros(len(o))
+    hi = np.full(len(o), length)
+    for _ in range(_SEARCH_ITERATIONS):
+        m1 = lo + (hi - lo) / 3
+        m2 = hi - (hi - lo) / 3
+        left = f(m1) < f(m2)
+        hi = np.where(left, m2, hi)
+        lo = np.where(~left, m1, lo)
+    t_min = (lo + hi) / 2
+    f_min = f(t_min)
+    touches = f_min <= _TOUCH_TOLERANCE
+    if not touches.any():
+        return np.inf, -1
+    # A box the dome truly meets gets the exact first touch; one it only grazes within
+    # the tolerance, the first point within the tolerance.
+    o, v, box_half = o[touches], v[touches], box_half[touches]
+    thr = np.where(f_min[touches] <= 0.0, 0.0, _TOUCH_TOLERANCE)
+    a = np.zeros(len(o))
+    b = t_min[touches]
+    inside = f(a) <= thr
+    for _ in range(_SEARCH_ITERATIONS):
+        mid = (a + b) / 2
+        neg = f(mid) <= thr
+        b = np.where(neg, mid, b)
+        a = np.where(neg, a, mid)
+    t = np.where(inside, 0.0, b)
+    k = int(np.argmin(t))
+    return float(t[k]), int(np.flatnonzero(touches)[k])
+
+
+def geometric_probe(world: World, direction: str, candidate: np.ndarray) -> ProbeSignals:
+    """A probe by sweeping the fingertip dome along the line against the objects' geoms.
+
+    The contact is where the dome (radius :data:`tactgp.robot.gripper.DOME_RADIUS`) first
+    touches an object geom as its leading point moves from p_start to p_target; objects
+    are taken where the simulation holds them now. Object geoms must be boxes.
+
+    Returns:
+        ProbeSignals with empty time and forces, mode "geometric".
+
+    Raises:
+        RobotError: if an object geom is not a box.
+    """
+    sim = world.sim
+    start, target, d, width = _segment(world.workspace, direction, candidate)
+    r = gripper_mod.DOME_RADIUS
+    geoms = (np.concatenate(list(world.object_geoms.values())) if world.object_geoms
+             else np.zeros(0, dtype=int))
+    m, data = sim.model, sim.data
+    if np.any(m.geom_type[geoms] != mujoco.mjtGeom.mjGEOM_BOX):
+        raise RobotError("the geometric probe needs box geoms; the scene holds other shapes")
+    depth, k = _swept_sphere_boxes(start - r * d, d, width, r, data.geom_xpos[geoms],
+                                   data.geom_xmat[geoms].reshape(-1, 3, 3), m.geom_size[geoms])
+    if depth > width:
+        return ProbeSignals(start=start, direction=d, target=target, contact=None,
+                            depth=width, mode="geometric")
+    return ProbeSignals(start=start, direction=d, target=target,
+                        contact=start + depth * d, depth=depth, mode="geometric",
+                        contact_object=world.geom_objects[geoms[k]])
+
+
+# -- reachability -----------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class SegmentReach:
+    """Whether the arm can follow one probe segment.
+
+    Attributes:
+        direction: the direction.
+        candidate: `2` start-plane coordinates.
+        reachable: True when every check passes along the whole segment.
+        reason: why not (empty when reachable).
+        min_sin_q5: smallest |sin q5| along the segment.
+        min_sin_q3: smallest |sin q3|.
+        min_wrist_radius: smallest distance of the wrist centre from the base axis (m).
+        min_link_z: lowest point of any link capsule (m above the table).
+        min_palm_z: lowest point of the palm (m).
+        joint_travel: largest total travel of one joint along the segment (rad).
+    """
+
+    direction: str
+    candidate: np.ndarray
+    reachable: bool
+    reason: str
+    min_sin_q5: float = np.nan
+    min_sin_q3: float = np.nan
+    min_wrist_radius: float = np.nan
+    min_link_z: float = np.nan
+    min_palm_z: float = np.nan
+    joint_travel: float = np.nan
+
+
+def _link_origins(kin: ArmKinematics, q: np.ndarray) -> np.ndarray:
+    T = kin.base.copy()
+    out = [T[:3, 3].copy()]
+    for j in range(6):
+        T = T @ dh_transform(q[j], arm_mod.DH_D[j], arm_mod.DH_A[j], arm_mod.DH_ALPHA[j])
+        out.append(T[:3, 3].copy())
+    return np.asarray(out)
+
+
+def segment_reachability(kin: ArmKinematics, ws: Workspace, direction: str,
+                         candidate: np.ndarray, n: int = REACH_SAMPLES) -> SegmentReach:
+    """Check one probe segment (see the module docstring for the criteria)."""
+    start, target, _, _ = _segment(ws, direction, candidate)
+    c = np.asarray(candidate, dtype=float)
+    try:
+        path = ProbeJointPath(kin, direction, start, target, n).all()
+    except RobotError as exc:
+        return SegmentReach(direction, c, False, str(exc))
+    f0, f1, R = flange_line(direction, start, target)
+    palm_drop = 2 * gripper_mod.PALM_HALF[2]
+    radii = np.asarray(arm_mod.LINK_RADII)
+    s5 = np.abs(np.sin(path[:, 4])).min()
+    s3 = np.abs(np.sin(path[:, 2])).min()
+    wrist_r, link_z, palm_z = np.inf, np.inf, np.inf
+    for i, q in enumerate(path):
+        o = _link_origins(kin, q)
+        wrist_r = min(wrist_r, float(np.hypot(*(o[4, :2] - o[0, :2]))))
+        # Link k's capsule joins DH origins k-1 and k; the shoulder's starts at o[1].
+        link_z = min(link_z, float(np.min(o[1:, 2] - radii)))
+        flange_z = (f0 + (f1 - f0) * i / (n - 1))[2]
+        palm_z = min(palm_z, flange_z + R[2, 2] * palm_drop)
+    travel = float(np.max(np.sum(np.abs(np.diff(path, axis=0)), axis=0)))
+    reasons = []
+    if s5 < MIN_SIN_Q5:
+        reasons.append(f"wrist near singular (|sin q5| = {s5:.2f} < {MIN_SIN_Q5})")
+    if s3 < MIN_SIN_Q3:
+        reasons.append(f"elbow near singular (|sin q3| = {s3:.2f} < {MIN_SIN_Q3})")
+    if wrist_r < MIN_WRIST_RADIUS:
+        reasons.append(f"wrist {wrist_r:.3f} m from the base axis < {MIN_WRIST_RADIUS}")
+    if link_z < ws.lower[2] or palm_z < ws.lower[2]:
+        reasons.append(f"below the table (link {link_z:.3f} m, palm {palm_z:.3f} m)")
+    return SegmentReach(direction, c, not reasons, "; ".join(reasons), s5, s3, wrist_r,
+                        link_z, palm_z, travel)
+
+
+def reachability(kin: ArmKinematics, ws: Workspace, n: int = REACH_SAMPLES
+                 ) -> list[SegmentReach]:
+    """:func:`segment_reachability` of every candidate of every direction (328)."""
+    return [segment_reachability(kin, ws, d, c, n) for d, c in ws.all_candidates()]

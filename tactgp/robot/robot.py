@@ -1,0 +1,166 @@
+"""The simulated tactile robot: the one face the algorithms act through.
+
+:class:`TactileRobot` owns a MuJoCo world (:func:`tactgp.robot.world.build_world`: table,
+UR10, 3-finger gripper with fingertip force sensors, the scene's objects) and offers the
+four exploratory actions of Kaboli et al. (Autonomous Robots 2018): :meth:`probe`
+(Algorithm 1's t_n, :mod:`tactgp.robot.probe`), :meth:`press`, :meth:`slide` and
+:meth:`lift` (§5, :mod:`tactgp.robot.actions`). Each returns raw signals only
+(:class:`ProbeSignals`, :class:`ActionSignals`); the robot knows nothing of GPs.
+
+A physics divergence (a MuJoCo warning such as bad accelerations, or NaN/inf in the state)
+is detected by :class:`tactgp.robot.sim.Sim` after every step and raised as
+:class:`tactgp.errors.PhysicsDivergenceError`; the action returns nothing, so a diverged
+state never becomes data.
+
+Example:
+    >>> from tactgp.robot.scene import PlacedObject, Scene
+    >>> robot = TactileRobot(Scene([PlacedObject("glass_block", (0.3, 0.5), 0.0)]))
+    >>> robot.probe("X+", (0.5, 0.03), mode="geometric").depth  # doctest: +ELLIPSIS
+    0.24...
+
+Units: SI (metres, newtons, seconds, radians).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from tactgp.errors import ConfigError
+from tactgp.robot import actions as actions_mod
+from tactgp.robot import objects as objects_mod
+from tactgp.robot.probe import ProbeConfig, dynamic_probe, geometric_probe
+from tactgp.robot.scene import Scene
+from tactgp.robot.sensors import SensorConfig, SensorModel
+from tactgp.robot.signals import ActionSignals, ObjectEstimate, ProbeSignals
+from tactgp.robot.sim import Sim
+from tactgp.robot.workspace import Workspace
+from tactgp.robot.world import World, build_world
+
+if TYPE_CHECKING:
+    from tactgp.logging import RobotLogger
+
+#: Probe modes.
+PROBE_MODES = ("dynamic", "geometric")
+
+
+class TactileRobot:
+    """A UR10 with a 3-finger gripper and fingertip 3-axis force sensors, in a scene.
+
+    Args:
+        scene: the objects on the table (None: an empty table).
+        catalogue: the objects by name (the package catalogue when omitted).
+        workspace: the workspace (default :class:`Workspace`).
+        sensor: the fingertip sensors' settings, or a ready :class:`SensorModel`.
+        seed: seeds the sensor noise when ``sensor`` is not a model.
+        probe_config: speeds and threshold of the dynamic probe.
+        mount: "arm" (the UR10) or "mocap" (the hand on a mocap wrist, for tests).
+        logger: an optional Rerun logger (:class:`tactgp.logging.RobotLogger`) that
+            records every action.
+
+    Attributes:
+        world: the MuJoCo world and its handles.
+        sensor: the sensor model every action reads through.
+    """
+
+    def __init__(
+        self,
+        scene: Scene | None = None,
+        *,
+        catalogue: Mapping[str, objects_mod.ObjectSpec] | None = None,
+        workspace: Workspace | None = None,
+        sensor: SensorConfig | SensorModel | None = None,
+        seed: int = 0,
+        probe_config: ProbeConfig | None = None,
+        mount: str = "arm",
+        logger: RobotLogger | None = None,
+    ) -> None:
+        self.catalogue = catalogue if catalogue is not None else objects_mod.load_catalogue()
+        self.scene = scene
+        self.world: World = build_world(
+            scene, catalogue=self.catalogue, workspace=workspace, mount=mount
+        )
+        if isinstance(sensor, SensorModel):
+            self.sensor = sensor
+        else:
+            self.sensor = SensorModel(sensor if sensor is not None else SensorConfig(), seed=seed)
+        self.probe_config = probe_config if probe_config is not None else ProbeConfig()
+        self.logger = logger
+        if logger is not None:
+            logger.log_scene(self.world)
+
+    @property
+    def workspace(self) -> Workspace:
+        """The workspace and its grid."""
+        return self.world.workspace
+
+    @property
+    def sim(self) -> Sim:
+        """The simulation (model, data)."""
+        return self.world.sim
+
+    def probe(self, direction: str, candidate: np.ndarray, mode: str = "dynamic"
+              ) -> ProbeSignals:
+        """Probe from the start plane of ``direction`` at start-plane coordinates ``candidate``.
+
+        Args:
+            direction: one of "X+", "Y-", "X-", "Y+".
+            candidate: `2` start-plane coordinates ((y, z) for X+/X-, (x, z) for Y-/Y+).
+            mode: "dynamic" (simulated, the reference) or "geometric" (swept dome).
+
+        Raises:
+            ConfigError: for an unknown mode or direction.
+            RobotError: if the segment is out of reach.
+            PhysicsDivergenceError: if the simulation diverges.
+        """
+        if mode not in PROBE_MODES:
+            raise ConfigError(f"probe mode must be one of {PROBE_MODES}, got {mode!r}")
+        start_time = self.sim.time
+        if mode == "dynamic":
+            result = dynamic_probe(self.world, direction, candidate, sensor=self.sensor,
+                                   config=self.probe_config)
+        else:
+            result = geometric_probe(self.world, direction, candidate)
+        if self.logger is not None:
+            self.logger.log_probe(self.world, result, start_time)
+        return result
+
+    def _action(self, name: str, obj: ObjectEstimate, **kwargs) -> ActionSignals:
+        fn = getattr(actions_mod, name)
+        signals = fn(self.sim, self.world.tool, self.world.hand, self.sensor, obj, **kwargs)
+        if self.logger is not None:
+            self.logger.log_action(self.world, signals)
+        return signals
+
+    def press(self, obj: ObjectEstimate,
+              options: actions_mod.PressOptions | None = None) -> ActionSignals:
+        """Press the object (stiffness, §5.1.1): light contact, then N_eps more counts."""
+        return self._action("press", obj, options=options)
+
+    def slide(self, obj: ObjectEstimate,
+              options: actions_mod.SlideOptions | None = None) -> ActionSignals:
+        """Slide the fingertips 30 mm down the object's faces (texture, §5.1.2)."""
+        return self._action("slide", obj, options=options)
+
+    def lift(self, obj: ObjectEstimate, position: float = 0.0,
+             options: actions_mod.LiftOptions | None = None) -> ActionSignals:
+        """Pinch-grasp at ``position`` along the length, lift 30 mm and hold (CoM, §5.1.3)."""
+        return self._action("lift", obj, position=position, options=options)
+
+    def true_estimate(self, name: str) -> ObjectEstimate:
+        """The object's true pose and size now, as an :class:`ObjectEstimate` (ground
+        truth for tests and evaluation; the algorithms use localisation's estimate).
+
+        Raises:
+            SceneError: for an object not in the scene.
+        """
+        geoms = objects_mod.object_geom_ids(self.sim.model, name)
+        body = int(self.sim.model.geom_bodyid[geoms[0]])
+        root = int(self.sim.model.body_rootid[body])
+        spec = self.catalogue[name]
+        d = self.sim.data
+        xmat = d.xmat[root].reshape(3, 3)
+        yaw = float(np.mod(np.arctan2(xmat[1, 0], xmat[0, 0]), np.pi))
+        return ObjectEstimate(centre=d.xpos[root].copy(), size=spec.size.copy(), yaw=yaw)

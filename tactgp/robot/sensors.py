@@ -1,0 +1,234 @@
+"""The OptoForce OMD-20-SE-40N fingertip sensor model and a recorder of its samples.
+
+MuJoCo's ``force`` sensors on the fingertip sites (:mod:`tactgp.robot.gripper`) give the
+true 3-axis force in each sensor's frame (z = the sensing surface's outward normal; the
+force the fingertip applies to what it touches). :class:`SensorModel` turns a true force
+into an OptoForce sample: an optional constant bias, Gaussian noise, and saturation at the
+sensor's range (method.md section 0): +-40 N along z, +-20 N along x and y.
+
+Rate. The OptoForce samples at 333 Hz. The simulation steps at 0.5 ms, so a sample is
+taken every ``round(1 / (333 Hz * 0.5 ms)) = 6`` steps: 333.33 Hz, a sample period of
+3.000 ms instead of 3.003 ms (0.1 % fast). Samples are then exactly evenly spaced in sim
+time, which the Hjorth texture features (first differences) want; a period that is not a
+whole number of steps would jitter by a step. :meth:`SensorModel.decimation` computes the
+step count for any timestep and refuses one that would miss the rate by more than 1 %.
+
+Units: SI (newtons, seconds, metres).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from tactgp.errors import ConfigError
+from tactgp.robot.gripper import GripperHandles
+from tactgp.robot.signals import FINGERS, ActionSignals
+from tactgp.robot.sim import Sim
+
+#: Largest relative difference between the requested and the realised sample rate.
+_RATE_TOLERANCE = 0.01
+#: Samples of noise drawn from the generator at a time.
+_NOISE_BLOCK = 1024
+
+
+@dataclass(frozen=True)
+class SensorConfig:
+    """Settings of the fingertip sensors (the same for all three fingers).
+
+    Attributes:
+        rate_hz: nominal sample rate (Hz).
+        noise_std: standard deviation of the Gaussian noise on each axis (N).
+        normal_range: saturation of |fz| (N).
+        tangential_range: saturation of |fx| and |fy| (N).
+        bias: `3` or `F x 3` constant offset added to every sample (N), sensor frame.
+    """
+
+    rate_hz: float = 333.0
+    noise_std: float = 0.02
+    normal_range: float = 40.0
+    tangential_range: float = 20.0
+    bias: tuple[float, ...] | np.ndarray = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.rate_hz) and self.rate_hz > 0):
+            raise ConfigError(f"sensor rate_hz must be positive, got {self.rate_hz!r}")
+        if not (np.isfinite(self.noise_std) and self.noise_std >= 0):
+            raise ConfigError(f"sensor noise_std must be >= 0 N, got {self.noise_std!r}")
+        for name in ("normal_range", "tangential_range"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise ConfigError(f"sensor {name} must be positive (N), got {v!r}")
+        b = np.asarray(self.bias, dtype=float)
+        if b.shape not in ((3,), (len(FINGERS), 3)) or not np.all(np.isfinite(b)):
+            raise ConfigError(
+                f"sensor bias must be 3 or {len(FINGERS)} x 3 finite numbers (N), got {self.bias!r}"
+            )
+
+
+class SensorModel:
+    """Turns true fingertip forces into OptoForce samples.
+
+    Args:
+        config: the sensor settings.
+        rng: the noise source; a seeded ``numpy.random.Generator`` for repeatable runs.
+        seed: used to make ``rng`` when it is omitted.
+
+    Example:
+        >>> model = SensorModel(SensorConfig(noise_std=0.0))
+        >>> model.read(np.array([[0.0, 25.0, 50.0]] * 3))[0]
+        array([ 0., 20., 40.])
+    """
+
+    def __init__(
+        self,
+        config: SensorConfig | None = None,
+        rng: np.random.Generator | None = None,
+        seed: int | None = 0,
+    ) -> None:
+        self.config = config if config is not None else SensorConfig()
+        self.rng = rng if rng is not None else np.random.default_rng(seed)
+        c = self.config
+        self._limit = np.array([c.tangential_range, c.tangential_range, c.normal_range])
+        self._bias = np.broadcast_to(np.asarray(c.bias, dtype=float), (len(FINGERS), 3))
+        self._block = np.zeros((0, len(FINGERS), 3))
+        self._next = 0
+
+    def decimation(self, timestep: float) -> int:
+        """Physics steps per sample at ``timestep`` (s).
+
+        Raises:
+            ConfigError: if no whole number of steps gives the rate within 1 %.
+        """
+        n = max(1, round(1.0 / (self.config.rate_hz * timestep)))
+        realised = 1.0 / (n * timestep)
+        if abs(realised - self.config.rate_hz) > _RATE_TOLERANCE * self.config.rate_hz:
+            raise ConfigError(
+                f"a timestep of {timestep} s cannot sample at {self.config.rate_hz} Hz "
+                f"(nearest: every {n} steps = {realised:.1f} Hz); use e.g. 0.5 ms"
+            )
+        return n
+
+    def sample_rate(self, timestep: float) -> float:
+        """The realised sample rate at ``timestep`` (Hz): 333.33 Hz at 0.5 ms."""
+        return 1.0 / (self.decimation(timestep) * timestep)
+
+    def read(self, true_forces: np.ndarray) -> np.ndarray:
+        """One sample per finger.
+
+        Args:
+            true_forces: `F x 3` true forces in the sensor frames (N).
+
+        Returns:
+            `F x 3` the sensors' readings: force + bias + noise, clipped to the range.
+        """
+        f = np.asarray(true_forces, dtype=float) + self._bias
+        if self.config.noise_std > 0:
+            f += self._noise()
+        # minimum/maximum rather than np.clip, whose overhead is large on 9 numbers.
+        return np.minimum(np.maximum(f, -self._limit, out=f), self._limit, out=f)
+
+    def _noise(self) -> np.ndarray:
+        # Drawn in blocks: one call per sample would cost more than the physics step.
+        if self._next >= len(self._block):
+            self._block = self.rng.normal(
+                0.0, self.config.noise_std, size=(_NOISE_BLOCK, len(FINGERS), 3)
+            )
+            self._next = 0
+        self._next += 1
+        return self._block[self._next - 1]
+
+
+class SensorRecorder:
+    """Collects the fingertip samples of one action.
+
+    Call :meth:`sample` once per sample period; :meth:`mark` names the phases;
+    :meth:`signals` packs everything into an :class:`ActionSignals`.
+
+    Args:
+        sim: the simulation (sensordata and site poses are read from it).
+        hand: the gripper's handles.
+        sensor: the sensor model.
+    """
+
+    def __init__(self, sim: Sim, hand: GripperHandles, sensor: SensorModel) -> None:
+        self.sim = sim
+        self.hand = hand
+        self.sensor = sensor
+        self._n = 0
+        self._time = np.zeros(0)
+        self._forces = np.zeros((0, len(FINGERS), 3))
+        self._pos = np.zeros((0, len(FINGERS), 3))
+        self._rot = np.zeros((0, len(FINGERS), 9))
+        self._phases: dict[str, tuple[int, int]] = {}
+        self._open_phase: tuple[str, int] | None = None
+
+    def __len__(self) -> int:
+        return self._n
+
+    @property
+    def latest(self) -> np.ndarray:
+        """`F x 3` the newest sample (sensor frames, N)."""
+        return self._forces[self._n - 1]
+
+    def world_forces_since(self, start: int) -> np.ndarray:
+        """`n x F x 3` the samples from index ``start`` on, rotated into the world frame."""
+        rot = self._rot[start : self._n].reshape(-1, len(FINGERS), 3, 3)
+        return np.einsum("tfij,tfj->tfi", rot, self._forces[start : self._n])
+
+    def tip_heights_since(self, start: int) -> np.ndarray:
+        """`n` mean world height of the tip sites from sample ``start`` on (m)."""
+        return self._pos[start : self._n, :, 2].mean(axis=1)
+
+    def _grow(self) -> None:
+        # Buffers double when full: appending per sample costs more than a physics step.
+        cap = max(1024, 2 * len(self._time))
+        for name in ("_time", "_forces", "_pos", "_rot"):
+            old = getattr(self, name)
+            new = np.zeros((cap, *old.shape[1:]))
+            new[: self._n] = old[: self._n]
+            setattr(self, name, new)
+
+    def sample(self) -> np.ndarray:
+        """Take one sample of every sensor after a step; return it (`F x 3`, N)."""
+        if self._n == len(self._time):
+            self._grow()
+        d, n, sites = self.sim.data, self._n, self.hand.site_index
+        f = self._forces[n] = self.sensor.read(self.hand.raw_forces(d))
+        self._pos[n] = d.site_xpos[sites]
+        self._rot[n] = d.site_xmat[sites]
+        # mj_step evaluates sensors and poses before it integrates: they belong to the
+        # state one step before data.time.
+        self._time[n] = d.time - self.sim.model.opt.timestep
+        self._n = n + 1
+        return f
+
+    def mark(self, phase: str) -> None:
+        """Start phase ``phase`` at the next sample, closing the one open before."""
+        self._close()
+        self._open_phase = (phase, self._n)
+
+    def _close(self) -> None:
+        if self._open_phase is not None:
+            name, start = self._open_phase
+            self._phases[name] = (start, self._n)
+            self._open_phase = None
+
+    def signals(self, kind: str, events: dict | None = None) -> ActionSignals:
+        """Everything recorded, as `F x 3 x T` arrays (finger order: FINGERS)."""
+        self._close()
+        n, nf = self._n, len(FINGERS)
+        forces = self._forces[:n].transpose(1, 2, 0).copy()
+        rot = self._rot[:n].reshape(n, nf, 3, 3).transpose(1, 2, 3, 0).copy()
+        world = np.einsum("fijt,fjt->fit", rot, forces)
+        return ActionSignals(
+            kind=kind,
+            time=self._time[:n].copy(),
+            forces=forces,
+            tip_positions=self._pos[:n].transpose(1, 2, 0).copy(),
+            tip_rotations=rot,
+            phases=dict(self._phases),
+            events=dict(events or {}),
+            world_forces=world,
+        )
