@@ -10,6 +10,50 @@ defaults:
 
 seed: 0
 
-# The toy demo (python -m tactgp.demo): probes after the 3 x 2 initial grid.
-demo:
-  budget: 24
+# The workspace cuboid on the table and its probe grid (method.md section 1), metres.
+workspace:
+  size: [0.64, 1.0, 0.1]
+  step_xy: 0.04
+  z_levels: [0.015, 0.030, 0.045, 0.060]
+
+# The workspace's objects: a scene file, or a random layout drawn from the seed.
+scene:
+  file: null            # path to a scene YAML (tactgp/data/scenes/ has examples)
+  n_objects: 5          # for a generated layout
+  seed: ${seed}
+  min_gap: 0.02         # metres between footprints (E1's default)
+  allow_touching: false
+
+robot:
+  sensor_noise: 0.02    # N, Gaussian, per axis
+  seed: ${seed}
+
+# Active exploration (Algorithm 1, method.md section 1).
+explore:
+  probe_mode: geometric # dynamic (the reference simulation) | geometric (swept fingertip)
+  directions: [X+, Y-, X-, Y+]
+  budget_x: 60          # probes after the initial grid, directions X+ and X-
+  budget_y: 40          # ... directions Y- and Y+
+  initial_grid_x: [3, 2]  # M x N initial grid on the X+/X- start planes
+  initial_grid_y: [2, 2]  # ... on the Y-/Y+ start planes
+  tau: 0.0              # stop a direction when its total variance < tau (m^2); 0: budget only
+  reference:            # the fixed reference GP every strategy is measured with
+    lengthscale: 0.05
+    outputscale: 0.026
+    noise: 9.0e-6
+
+# Localisation (method.md section 1, "Localisation and mapping").
+localisation:
+  bandwidth: 0.12       # mean-shift flat-kernel radius in XY (m); see perception/localisation.py
+  min_cluster_size: 5
+
+run:
+  dir: runs/${run.name}/${now:%Y-%m-%d_%H-%M-%S}
+  name: explore
+  rerun: true           # write run.rrd
+
+hydra:
+  run:
+    dir: ${run.dir}
+  job:
+    chdir: false

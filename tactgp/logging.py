@@ -11,7 +11,12 @@ plots) is sent with the recording. Figures are computed from result files, never
 Entity paths (module constants): ``world/table``, ``world/workspace``,
 ``world/objects/<name>``, ``world/robot/links/<body>``, ``world/robot/tips/<F>``,
 ``world/probes/contacts``, ``world/probes/lines``, ``forces/<F>`` (fx, fy, fz, in the
-sensor frame).
+sensor frame). Exploration and localisation (:meth:`RobotLogger.log_gp_variance`,
+:meth:`RobotLogger.log_localisation`): ``world/exploration/<d>/variance`` (each
+direction's GP posterior variance over its start plane, as coloured points, per probe on
+the ``probe`` timeline), ``exploration/total_variance/<d>`` (the loop model's and the
+reference GP's total variance), ``world/localisation/points`` (the tactile point cloud,
+coloured by cluster), ``world/localisation/boxes`` (the objects' bounding boxes).
 
 Example:
     >>> logger = RobotLogger("run.rrd")                       # doctest: +SKIP
@@ -49,6 +54,19 @@ FORCES_ENTITY = "forces"
 SIM_TIME = "sim_time"
 #: Timeline counting the actions.
 ACTION_INDEX = "action"
+#: Timeline of the exploration: the probe count over all directions.
+PROBE_INDEX = "probe"
+EXPLORATION_ENTITY = "world/exploration"
+TOTAL_VARIANCE_ENTITY = "exploration/total_variance"
+LOCALISATION_ENTITY = "world/localisation"
+
+
+def _colours(values: np.ndarray, vmax: float) -> np.ndarray:
+    """RGB (uint8) of values on matplotlib's viridis, 0 .. vmax."""
+    from matplotlib import colormaps
+
+    scaled = np.clip(np.asarray(values, dtype=float) / max(vmax, 1e-300), 0.0, 1.0)
+    return (colormaps["viridis"](scaled)[:, :3] * 255).astype(np.uint8)
 
 
 def _box_of_geom(world: World, geom: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -81,7 +99,11 @@ class RobotLogger:
             rrb.Blueprint(
                 rrb.Horizontal(
                     rrb.Spatial3DView(name="workspace", origin="world"),
-                    rrb.TimeSeriesView(name="fingertip forces", origin=FORCES_ENTITY),
+                    rrb.Vertical(
+                        rrb.TimeSeriesView(name="fingertip forces", origin=FORCES_ENTITY),
+                        rrb.TimeSeriesView(name="total variance",
+                                           origin=TOTAL_VARIANCE_ENTITY),
+                    ),
                     column_shares=[2, 1],
                 ),
                 collapse_panels=True,
@@ -159,6 +181,54 @@ class RobotLogger:
                 f"{TIPS_ENTITY}/{f}", indexes=index,
                 columns=rr.Transform3D.columns(translation=signals.tip_positions[i].T))
         self.log_pose(world)
+
+    def log_gp_variance(self, direction: str, probe: int, start_points: np.ndarray,
+                        variance: np.ndarray, vmax: float, total_variance: float,
+                        reference_variance: float) -> None:
+        """One exploration step: the GP variance over a start plane and the totals.
+
+        Args:
+            direction: "X+", "Y-", "X-" or "Y+".
+            probe: the exploration step over all directions (the ``probe`` timeline:
+                one step per direction's initial grid, then one per chosen probe).
+            start_points: `m x 3` the candidates' start points (world frame, m).
+            variance: `m` posterior variance at each candidate (m^2).
+            vmax: the variance mapped to the top of the colour scale (the prior's).
+            total_variance, reference_variance: sums over the plane (m^2).
+        """
+        self.rec.set_time(PROBE_INDEX, sequence=probe)
+        self.rec.log(f"{EXPLORATION_ENTITY}/{direction}/variance", rr.Points3D(
+            start_points, radii=0.006, colors=_colours(variance, vmax)))
+        self.rec.log(f"{TOTAL_VARIANCE_ENTITY}/{direction}/model",
+                     rr.Scalars(total_variance))
+        self.rec.log(f"{TOTAL_VARIANCE_ENTITY}/{direction}/reference",
+                     rr.Scalars(reference_variance))
+
+    def log_localisation(self, points: np.ndarray, labels: np.ndarray,
+                         boxes: list[tuple[np.ndarray, np.ndarray, float]]) -> None:
+        """The tactile point cloud coloured by cluster (noise grey) and the boxes.
+
+        Args:
+            points: `n x 3` the merged tactile point cloud (m).
+            labels: `n` cluster label per point, -1 for noise.
+            boxes: per object (centre `3`, size (l, d, h) `3`, yaw).
+        """
+        palette = np.array([[230, 25, 75], [60, 180, 75], [255, 225, 25], [0, 130, 200],
+                            [245, 130, 48], [145, 30, 180], [70, 240, 240], [240, 50, 230]],
+                           dtype=np.uint8)
+        labels = np.asarray(labels, dtype=int)
+        colours = np.where(labels[:, None] >= 0, palette[labels % len(palette)], 128)
+        self.rec.log(f"{LOCALISATION_ENTITY}/points",
+                     rr.Points3D(points, radii=0.005, colors=colours.astype(np.uint8)),
+                     static=True)
+        if boxes:
+            self.rec.log(f"{LOCALISATION_ENTITY}/boxes", rr.Boxes3D(
+                centers=[b[0] for b in boxes], half_sizes=[np.asarray(b[1]) / 2 for b in boxes],
+                rotation_axis_angles=[rr.RotationAxisAngle(axis=[0, 0, 1], radians=b[2])
+                                      for b in boxes],
+                colors=palette[np.arange(len(boxes)) % len(palette)],
+                labels=[f"object {k}" for k in range(len(boxes))],
+                fill_mode=rr.components.FillMode.MajorWireframe), static=True)
 
     def close(self) -> None:
         """Flush everything to the file and close the recording."""

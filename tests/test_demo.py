@@ -1,38 +1,44 @@
-"""The toy demo runs on defaults and reports a falling total variance."""
+"""The demo runs on defaults (with small budgets here) and writes its run folder."""
 
 from __future__ import annotations
 
-import numpy as np
+import json
+
 import pytest
 
-from tactgp.demo import initial_grid, main, run, toy_depth
-from tactgp.robot.workspace import Workspace
+from tactgp.demo import main
+
+SMALL = ["explore.budget_x=3", "explore.budget_y=2"]
 
 
-def test_initial_grid_is_3x2_with_corners() -> None:
-    C = Workspace().candidates("X+")
-    idx = initial_grid(C, 3, 2)
-    assert len(idx) == 6
-    pts = C[idx]
-    lo, hi = C.min(0), C.max(0)
-    for corner in ([lo[0], lo[1]], [lo[0], hi[1]], [hi[0], lo[1]], [hi[0], hi[1]]):
-        assert np.any(np.all(np.isclose(pts, corner), axis=1))
+def test_demo_explores_localises_and_reports(tmp_path, capsys) -> None:
+    main([*SMALL, f"run.dir={tmp_path}"])
+    out = capsys.readouterr().out
+    assert "probes in" in out and "Rerun recording" in out
+    report = json.loads((tmp_path / "localisation.json").read_text())
+    # 6 + 4 + 6 + 4 initial probes and 3 + 2 + 3 + 2 chosen ones
+    assert report["n_probes"] == 30
+    assert report["n_true"] == 5
+    for name in ("point_cloud.csv", "total_variance.csv", "scene.yaml", "config.yaml",
+                 "run.rrd"):
+        assert (tmp_path / name).is_file(), name
 
 
-def test_toy_depth_hits_the_boxes() -> None:
-    C = np.array([[0.2, 0.015], [0.2, 0.09], [0.7, 0.03], [0.5, 0.03]])
-    np.testing.assert_allclose(toy_depth(C, 0.64), [0.20, 0.64, 0.40, 0.64])
+@pytest.mark.parametrize(("override", "message"), [
+    ("explore.tau=-1", r"tau must be >= 0.*-1"),
+    ("explore.budget_y=0", r"budget for Y- must be a positive number of probes, got 0"),
+    ("explore.initial_grid_x=[3]", r"initial_grid_x must be \[M, N\]"),
+    ("scene.file=/nonexistent/scene.yaml", r"scene file '/nonexistent/scene.yaml' does not"),
+    ("workspace.step_xy=2.0", r"step_xy = 2.0 m is larger than the workspace"),
+    ("acquisition/probe=nope", r"unknown option 'nope' for acquisition/probe"),
+])
+def test_demo_bad_input_exits_with_one_message(tmp_path, override, message) -> None:
+    with pytest.raises(SystemExit, match=message):
+        main([override, f"run.dir={tmp_path}"])
 
 
-@pytest.mark.parametrize("option", ["max_variance", "ivr"])
-def test_demo_total_variance_falls(option: str) -> None:
-    _, curves = run([f"acquisition/probe={option}", "demo.budget=4"])
-    for curve in curves.values():
-        assert len(curve) == 4
-        # with fixed hyperparameters an extra observation never raises the variance
-        assert all(b <= a + 1e-12 for a, b in zip(curve, curve[1:]))
-
-
-def test_demo_bad_budget_exits_with_one_message(capsys) -> None:
-    with pytest.raises(SystemExit, match=r"demo.budget must be a positive.*got -1"):
-        main(["demo.budget=-1"])
+def test_malformed_scene_file_is_one_clear_error(tmp_path) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("objects:\n  - name: foam_block\n    position: [0.3\n")
+    with pytest.raises(SystemExit, match=r"tactgp demo: .*bad\.yaml"):
+        main([f"scene.file={bad}", f"run.dir={tmp_path}"])
