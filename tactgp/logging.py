@@ -12,11 +12,11 @@ Entity paths (module constants): ``world/table``, ``world/workspace``,
 ``world/objects/<name>``, ``world/robot/links/<body>``, ``world/robot/tips/<F>``,
 ``world/probes/contacts``, ``world/probes/lines``, ``forces/<F>`` (fx, fy, fz, in the
 sensor frame). Exploration and localisation (:meth:`RobotLogger.log_gp_variance`,
-:meth:`RobotLogger.log_localisation`): ``world/exploration/<d>/variance`` (each
-direction's GP posterior variance over its start plane, as coloured points, per probe on
-the ``probe`` timeline), ``exploration/total_variance/<d>`` (the loop model's and the
-reference GP's total variance), ``world/localisation/points`` (the tactile point cloud,
-coloured by cluster), ``world/localisation/boxes`` (the objects' bounding boxes).
+:meth:`RobotLogger.log_localisation`): ``world/exploration/<d>/variance`` (``<d>`` =
+x_pos, y_neg, x_neg, y_pos; each direction's GP posterior variance over its start plane,
+as coloured points, per step on the ``probe`` timeline), ``exploration/total_variance/<d>``
+(the loop model's and the reference GP's total variance), ``world/localisation/points``
+(the tactile point cloud, coloured by cluster), ``world/localisation/boxes`` (the boxes).
 
 Example:
     >>> logger = RobotLogger("run.rrd")                       # doctest: +SKIP
@@ -59,6 +59,11 @@ PROBE_INDEX = "probe"
 EXPLORATION_ENTITY = "world/exploration"
 TOTAL_VARIANCE_ENTITY = "exploration/total_variance"
 LOCALISATION_ENTITY = "world/localisation"
+
+
+def direction_entity(direction: str) -> str:
+    """An entity-path name for a direction ("X+" -> "x_pos"): Rerun escapes "+" in paths."""
+    return direction[0].lower() + ("_pos" if direction[1] == "+" else "_neg")
 
 
 def _colours(values: np.ndarray, vmax: float) -> np.ndarray:
@@ -197,11 +202,11 @@ class RobotLogger:
             total_variance, reference_variance: sums over the plane (m^2).
         """
         self.rec.set_time(PROBE_INDEX, sequence=probe)
-        self.rec.log(f"{EXPLORATION_ENTITY}/{direction}/variance", rr.Points3D(
+        name = direction_entity(direction)
+        self.rec.log(f"{EXPLORATION_ENTITY}/{name}/variance", rr.Points3D(
             start_points, radii=0.006, colors=_colours(variance, vmax)))
-        self.rec.log(f"{TOTAL_VARIANCE_ENTITY}/{direction}/model",
-                     rr.Scalars(total_variance))
-        self.rec.log(f"{TOTAL_VARIANCE_ENTITY}/{direction}/reference",
+        self.rec.log(f"{TOTAL_VARIANCE_ENTITY}/{name}/model", rr.Scalars(total_variance))
+        self.rec.log(f"{TOTAL_VARIANCE_ENTITY}/{name}/reference",
                      rr.Scalars(reference_variance))
 
     def log_localisation(self, points: np.ndarray, labels: np.ndarray,

@@ -5,8 +5,15 @@ from __future__ import annotations
 import json
 
 import pytest
+from rerun.chunk import RrdReader
 
 from tactgp.demo import main
+from tactgp.logging import (
+    EXPLORATION_ENTITY,
+    LOCALISATION_ENTITY,
+    TOTAL_VARIANCE_ENTITY,
+    direction_entity,
+)
 
 SMALL = ["explore.budget_x=3", "explore.budget_y=2"]
 
@@ -22,6 +29,12 @@ def test_demo_explores_localises_and_reports(tmp_path, capsys) -> None:
     for name in ("point_cloud.csv", "total_variance.csv", "scene.yaml", "config.yaml",
                  "run.rrd"):
         assert (tmp_path / name).is_file(), name
+    entities = {c.entity_path.lstrip("/") for c in RrdReader(tmp_path / "run.rrd").stream()}
+    for d in map(direction_entity, ("X+", "Y-", "X-", "Y+")):
+        assert f"{EXPLORATION_ENTITY}/{d}/variance" in entities
+        assert f"{TOTAL_VARIANCE_ENTITY}/{d}/reference" in entities
+    assert f"{LOCALISATION_ENTITY}/points" in entities
+    assert (f"{LOCALISATION_ENTITY}/boxes" in entities) == bool(report["objects"])
 
 
 @pytest.mark.parametrize(("override", "message"), [
