@@ -76,7 +76,7 @@ objects:
     material: rubber
     length: 0.240
     width: 0.040
-    height: 0.050
+    height: 0.055
     mass: 0.300
     com_offset: 0.003
     stiffness: 1050
@@ -89,7 +89,7 @@ objects:
     material: rubber
     length: 0.200
     width: 0.060
-    height: 0.050
+    height: 0.055
     mass: 0.250
     com_offset: -0.015
     stiffness: 1100
@@ -180,7 +180,7 @@ objects:
     material: wood
     length: 0.250
     width: 0.045
-    height: 0.050
+    height: 0.055
     mass: 0.350
     com_offset: 0.0
     stiffness: 4200
@@ -232,7 +232,7 @@ objects:
     material: metal
     length: 0.230
     width: 0.040
-    height: 0.050
+    height: 0.055
     mass: 0.400
     com_offset: -0.030
     stiffness: 8400

@@ -35,7 +35,8 @@ Units: SI (metres, newtons, seconds, radians); quaternions (w, x, y, z).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass
 from typing import Any
 
@@ -44,6 +45,7 @@ import numpy as np
 
 from tactgp.errors import InvalidInputError, RobotError
 from tactgp.robot import gripper as gr
+from tactgp.robot import objects
 from tactgp.robot.gripper import GripperHandles
 from tactgp.robot.sensors import SensorModel, SensorRecorder
 from tactgp.robot.signals import FINGERS, ActionSignals, ObjectEstimate
@@ -82,6 +84,11 @@ class GraspOptions:
         wrist_period: how often the wrist target is sent to the tool driver while the
             wrist moves (s), rounded to whole sensor periods (3 ms). The arm's driver
             solves IK at every call, which costs more than the physics of a period.
+        timestep: physics timestep during the action (s), set on ``sim.model.opt`` and
+            restored afterwards (also on failure); None keeps the model's. It must be a
+            whole fraction of the 3 ms sensor period (:meth:`SensorModel.decimation`).
+        solver_tolerance: the constraint solver's tolerance (``opt.tolerance``) during
+            the action, restored afterwards; None keeps the model's (MuJoCo: 1e-8).
     """
 
     contact_force: float = 0.5
@@ -95,6 +102,8 @@ class GraspOptions:
     min_tip_height: float = 0.013
     top_margin: float = 0.006
     wrist_period: float = 0.003
+    timestep: float | None = None
+    solver_tolerance: float | None = None
 
 
 @dataclass(frozen=True)
@@ -112,6 +121,7 @@ class PressOptions(GraspOptions):
     contact_height: float | None = None
     press_time: float = 0.30
     window: float = 0.20
+    timestep: float | None = 0.001
 
 
 @dataclass(frozen=True)
@@ -128,6 +138,7 @@ class SlideOptions(GraspOptions):
 
     distance: float = 0.030
     speed: float = 0.010
+    timestep: float | None = 0.001
 
 
 @dataclass(frozen=True)
@@ -160,6 +171,15 @@ class LiftOptions(GraspOptions):
         grip_settle_time: wait between reaching the grip force and lifting (s).
         impratio, noslip_iterations, condim: physics options during the lift
             (simulation-notes: without them a bar pivots in the grasp), restored after.
+        timestep: 1.5 ms (the sensor every 2nd step): with ``pad_mass`` the hold is as
+            at 0.5 ms (tries, tilt, load), at a third of the cost.
+        solver_tolerance: the constraint solver's tolerance during the lift (MuJoCo's
+            default 1e-8 costs ~10 % more and changed no lift measured).
+        pad_mass: the objects' pad mass during the lift (kg;
+            :func:`tactgp.robot.objects.pad_mass`: total mass and CoM stay); None keeps
+            the model's 5 g. With 5 g pads the lift needs 0.5 ms: at 1 ms
+            wood_bar_grooved took 15 tries instead of 3, at 1.5 ms a bar held 10 mm off
+            its CoM turned 9.8 degrees.
     """
 
     grip_force: float = 0.5
@@ -180,6 +200,9 @@ class LiftOptions(GraspOptions):
     noslip_iterations: int = 20
     condim: int = 4
     grip_settle_time: float = 0.30
+    timestep: float | None = 0.0015
+    solver_tolerance: float | None = 1e-6
+    pad_mass: float | None = objects.LIFT_PAD_MASS
 
 
 def wrist_quat_for_yaw(yaw: float) -> np.ndarray:
@@ -192,6 +215,46 @@ def wrist_quat_for_yaw(yaw: float) -> np.ndarray:
     q = np.zeros(4)
     mujoco.mju_mat2Quat(q, rot.ravel())
     return q
+
+
+@contextmanager
+def _physics(
+    sim: Sim,
+    hand: GripperHandles,
+    timestep: float | None,
+    impratio: float | None = None,
+    noslip_iterations: int | None = None,
+    condim: int | None = None,
+    tolerance: float | None = None,
+) -> Iterator[None]:
+    """Set an action's physics options on ``sim.model`` and restore them afterwards.
+
+    ``condim`` applies to the three fingertip domes; ``tolerance`` is the constraint
+    solver's (``opt.tolerance``). None leaves an option as it is.
+    """
+    m = sim.model
+    opt = m.opt
+    saved = (
+        opt.timestep, opt.impratio, opt.noslip_iterations, opt.tolerance, m.geom_condim.copy()
+    )
+    try:
+        if timestep is not None:
+            if not (math.isfinite(timestep) and timestep > 0):
+                raise InvalidInputError(f"timestep must be positive (s), got {timestep!r}")
+            opt.timestep = timestep
+        if impratio is not None:
+            opt.impratio = impratio
+        if noslip_iterations is not None:
+            opt.noslip_iterations = noslip_iterations
+        if tolerance is not None:
+            opt.tolerance = tolerance
+        if condim is not None:
+            for f in FINGERS:
+                m.geom_condim[hand.tip_geom[f]] = condim
+        yield
+    finally:
+        opt.timestep, opt.impratio, opt.noslip_iterations, opt.tolerance = saved[:4]
+        m.geom_condim[:] = saved[4]
 
 
 class _Runner:
@@ -240,26 +303,28 @@ class _Runner:
             True if ``on_tick`` (called at each gripper tick with the newest sample)
             asked to stop early.
         """
-        d = self.sim.data
+        sim, d, tool, quat = self.sim, self.sim.data, self.tool, self.quat
         act = self._actuators
         goal = self._goal()
         ramping = True
-        self.tool.set_target(self.wrist, self.quat)
+        tool.set_target(self.wrist, quat)
         n = max(1, math.ceil(duration / self.period - 1e-9))
+        every, period, steps, max_dq = self.wrist_every, self.period, self.steps, self.max_dq
+        recorder = self.recorder
         for k in range(n):
-            if path is not None and k % self.wrist_every == 0:
+            if path is not None and k % every == 0:
                 # Where the wrist should be at the next call, so it keeps moving in between.
-                self.wrist = path(min((k + self.wrist_every) * self.period, duration))
-                self.tool.set_target(self.wrist, self.quat)
+                self.wrist = path(min((k + every) * period, duration))
+                tool.set_target(self.wrist, quat)
             if ramping:
                 cur = d.ctrl[act]
                 gap = goal - cur
-                near = np.abs(gap) <= self.max_dq
-                d.ctrl[act] = np.where(near, goal, cur + np.copysign(self.max_dq, gap))
+                near = np.abs(gap) <= max_dq
+                d.ctrl[act] = np.where(near, goal, cur + np.copysign(max_dq, gap))
                 ramping = not near.all()
-            self.sim.step(self.steps)
-            sample = self.recorder.sample()
-            if self.sim.time >= self._next_tick - 1e-9:
+            sim.step(steps)
+            sample = recorder.sample()
+            if d.time >= self._next_tick - 1e-9:
                 self._next_tick += GRIPPER_PERIOD
                 if on_tick is not None:
                     if on_tick(sample):
@@ -480,19 +545,20 @@ def press(
     o = options if options is not None else PressOptions()
     plan = _plan(target, o)
     z = _contact_z(plan, o, o.contact_height)
-    run = _start(sim, tool, hand, sensor, plan, o)
-    contact = _grasp(run, plan, z, o)
-    run.recorder.mark("settle")
-    run.advance(o.settle_time)
-    run.recorder.mark("before")
-    run.advance(o.window)
-    run.recorder.mark("press")
-    run.counts = {f: min(c + o.extra_counts, gr.MAX_COUNT) for f, c in contact.items()}
-    pressed = dict(run.counts)
-    run.advance(o.press_time)
-    run.recorder.mark("after")
-    run.advance(o.window)
-    _release(run, plan, o)
+    with _physics(sim, hand, o.timestep, tolerance=o.solver_tolerance):
+        run = _start(sim, tool, hand, sensor, plan, o)
+        contact = _grasp(run, plan, z, o)
+        run.recorder.mark("settle")
+        run.advance(o.settle_time)
+        run.recorder.mark("before")
+        run.advance(o.window)
+        run.recorder.mark("press")
+        run.counts = {f: min(c + o.extra_counts, gr.MAX_COUNT) for f, c in contact.items()}
+        pressed = dict(run.counts)
+        run.advance(o.press_time)
+        run.recorder.mark("after")
+        run.advance(o.window)
+        _release(run, plan, o)
     return run.recorder.signals(
         "press",
         {"contact_counts": contact, "pressed_counts": pressed, "contact_height": z},
@@ -537,13 +603,14 @@ def slide(
             f"it needs {(o.distance + o.top_margin + o.min_tip_height) * 1e3:.1f} mm"
         )
     z0 = plan.base_z + start_rel
-    run = _start(sim, tool, hand, sensor, plan, o)
-    contact = _grasp(run, plan, z0, o)
-    run.recorder.mark("settle")
-    run.advance(o.settle_time)
-    run.recorder.mark("slide")
-    run.move_wrist(_wrist_at(plan, z0 - o.distance), o.speed, smooth=False)
-    _release(run, plan, o)
+    with _physics(sim, hand, o.timestep, tolerance=o.solver_tolerance):
+        run = _start(sim, tool, hand, sensor, plan, o)
+        contact = _grasp(run, plan, z0, o)
+        run.recorder.mark("settle")
+        run.advance(o.settle_time)
+        run.recorder.mark("slide")
+        run.move_wrist(_wrist_at(plan, z0 - o.distance), o.speed, smooth=False)
+        _release(run, plan, o)
     return run.recorder.signals(
         "slide",
         {
@@ -704,24 +771,21 @@ def lift(
         raise InvalidInputError(
             f"slip_measure must be 'contact' or 'total', got {o.slip_measure!r}"
         )
-    if o.hold_time < o.slip_window + o.smoothing / sensor.sample_rate(sim.timestep):
+    dt = o.timestep if o.timestep is not None else sim.timestep
+    if o.hold_time < o.slip_window + o.smoothing / sensor.sample_rate(dt):
         raise InvalidInputError(
             f"hold_time {o.hold_time} s must cover slip_window {o.slip_window} s plus the "
             "smoothing window"
         )
     plan = _plan(target, o, offset=position)
     z = _contact_z(plan, o, o.contact_height)
-    opt = sim.model.opt
-    saved = (opt.impratio, opt.noslip_iterations, sim.model.geom_condim.copy())
-    try:
-        opt.impratio = o.impratio
-        opt.noslip_iterations = o.noslip_iterations
-        for f in FINGERS:
-            sim.model.geom_condim[hand.tip_geom[f]] = o.condim
+    pads = (
+        objects.pad_mass(sim.model, o.pad_mass) if o.pad_mass is not None else nullcontext()
+    )
+    with pads, _physics(
+        sim, hand, o.timestep, o.impratio, o.noslip_iterations, o.condim, o.solver_tolerance
+    ):
         return _lift_tries(sim, tool, hand, sensor, plan, z, position, o)
-    finally:
-        opt.impratio, opt.noslip_iterations = saved[0], saved[1]
-        sim.model.geom_condim[:] = saved[2]
 
 
 def _lift_tries(
@@ -798,8 +862,8 @@ def _lift_tries(
     raise RobotError(
         f"lift at {position * 1e3:.1f} mm: the object slipped in all {o.max_tries} tries "
         f"(last grip {last['grip_force']:.2f} N per fingertip; it came up "
-        f"{last['risen'] * 1e3:.1f} of {o.lift_height * 1e3:.0f} mm; largest relative change "
-        f"of f_L in the hold {max(last['relative_change'].values()):.2f}, "
+        f"{max(last['risen'], 0.0) * 1e3:.1f} of {o.lift_height * 1e3:.0f} mm; largest "
+        f"relative change of f_L in the hold {max(last['relative_change'].values()):.2f}, "
         f"eps = {o.slip_threshold})"
     )
 

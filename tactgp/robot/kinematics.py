@@ -413,6 +413,14 @@ class ArmToolDriver:
             or the forearm into the table over much of the workspace.
     """
 
+    #: Between two exact IK solves along a straight line, at most this far apart (m),
+    #: joint targets are extrapolated linearly from the last two exact solutions; the
+    #: step adapts between the bounds so that the extrapolation's error, measured at
+    #: every exact solve, stays near EXTRAPOLATION_TOLERANCE (rad).
+    EXTRAPOLATION_STEP = 5e-4
+    MIN_EXTRAPOLATION_STEP = 2.5e-5
+    EXTRAPOLATION_TOLERANCE = 1e-6
+
     def __init__(self, sim: Sim, kinematics: ArmKinematics, joints: Sequence[str],
                  actuators: Sequence[str], flange_body: str, max_jump: float = 0.5,
                  branches: Sequence[int] = WORKING_BRANCHES) -> None:
@@ -427,6 +435,9 @@ class ArmToolDriver:
         self.branches = tuple(branches)
         self.branch: int | None = None
         self._last_target: tuple[np.ndarray, np.ndarray] | None = None
+        # the last two exact solves (position, quaternion, joints), newest last
+        self._solves: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        self._step = self.MIN_EXTRAPOLATION_STEP
 
     @property
     def q(self) -> np.ndarray:
@@ -451,6 +462,7 @@ class ArmToolDriver:
             _, branch = self.kinematics.ik_nearest(T[:3, 3], T[:3, :3], q)
         self.branch = branch
         self._last_target = None
+        self._solves = []
         d = self.sim.data
         d.qpos[self._qadr] = q
         d.qvel[self._dadr] = 0.0
@@ -461,6 +473,7 @@ class ArmToolDriver:
         """Set the servo targets to joint angles ``q`` (a joint-space path's sample)."""
         self.sim.data.ctrl[self._act] = q
         self._last_target = None
+        self._solves = []
 
     def reset(self, position: np.ndarray, quat: np.ndarray) -> None:
         q, branch = self.kinematics.ik_nearest(
@@ -476,6 +489,11 @@ class ArmToolDriver:
         # still command it at every tick: the same target needs no new IK solve.
         if last is not None and np.array_equal(p, last[0]) and np.array_equal(qt, last[1]):
             return
+        q = self._extrapolate(p, qt)
+        if q is not None:
+            self.sim.data.ctrl[self._act] = q
+            self._last_target = (p.copy(), qt.copy())
+            return
         R = quat_to_mat(qt)
         if self.branch is None:
             q, self.branch = self.kinematics.ik_nearest(p, R, self.q_target,
@@ -486,6 +504,53 @@ class ArmToolDriver:
                                           max_jump=self.max_jump)
         self.sim.data.ctrl[self._act] = q
         self._last_target = (p.copy(), qt.copy())
+        self._adapt_step(p, qt, q)
+        self._solves = [*self._solves[-1:], (p.copy(), qt.copy(), q.copy())]
+
+    def _adapt_step(self, p: np.ndarray, qt: np.ndarray, q: np.ndarray) -> None:
+        """Shrink the extrapolation step where it erred by more than the tolerance at
+        this exact solve (curved joint paths, near singularities), grow it where the
+        error was far below."""
+        predicted = self._extrapolate(p, qt, limit=np.inf)
+        if predicted is None:
+            self._step = self.MIN_EXTRAPOLATION_STEP
+            return
+        error = float(np.max(np.abs(predicted - q)))
+        if error > self.EXTRAPOLATION_TOLERANCE:
+            self._step = max(self._step / 2, self.MIN_EXTRAPOLATION_STEP)
+        elif error < self.EXTRAPOLATION_TOLERANCE / 4:
+            self._step = min(self._step * 2, self.EXTRAPOLATION_STEP)
+
+    def _extrapolate(self, p: np.ndarray, qt: np.ndarray, limit: float | None = None
+                     ) -> np.ndarray | None:
+        """Joint targets for ``p`` by linear extrapolation, or None to solve exactly.
+
+        Along a straight line with a fixed orientation (a slide, a lift, a probe's
+        approach) the joint path is smooth; continuing the line through the last two
+        exact solutions for a short step errs by about step^2 x curvature, kept near
+        :attr:`EXTRAPOLATION_TOLERANCE` (1e-6 rad, about a micrometre at the
+        fingertip) by the adaptive step, and saves the IK at most ticks.
+
+        Args:
+            p, qt: the target position and quaternion.
+            limit: the largest step (m); the current adaptive step by default.
+        """
+        if len(self._solves) < 2:
+            return None
+        (p0, qt0, q0), (p1, qt1, q1) = self._solves
+        if not (np.array_equal(qt, qt1) and np.array_equal(qt0, qt1)):
+            return None
+        v, w = p1 - p0, p - p1
+        vv = float(v @ v)
+        ww = float(w @ w)
+        step = self._step if limit is None else limit
+        if vv < 1e-16 or ww > step * step:
+            return None
+        s = float(w @ v) / vv
+        # only forward along the same line
+        if s <= 0 or ww - s * s * vv > 1e-18:
+            return None
+        return q1 + s * (q1 - q0)
 
     def pose(self) -> tuple[np.ndarray, np.ndarray]:
         d = self.sim.data

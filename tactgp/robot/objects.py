@@ -40,7 +40,8 @@ Units: SI (metres, kilograms, newtons per metre, radians).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass, fields
 from importlib import resources
 from pathlib import Path
@@ -60,8 +61,15 @@ PAD_THICKNESS = 0.007
 #: Gap kept between a pad's edges and the object's top, bottom and ends: the pads never
 #: touch the table (table friction on a pad would add to the pressing force).
 PAD_INSET = 0.002
-#: Mass of one pad with its ridges.
+#: Mass of one pad with its ridges. Light, because a heavier pad made soft high-friction
+#: pads chatter while sliding (25 g: normal force +-0.3 N and A's tangential force peaking
+#: at 60-140 Hz instead of speed / pitch; catalogue.md, "Measured").
 PAD_MASS = 0.005
+#: Pad mass during lifts (:func:`pad_mass`): 25 g pads (the core 40 g lighter, so the
+#: object's mass and centre of mass stay) hold a firm grasp without vibrating and stay
+#: stable at the lift's 1.5 ms timestep, where 5 g pads resonate with the fingertip
+#: contacts (a bar held 10 mm off its CoM turned 9.8 degrees and needed 6 tries).
+LIFT_PAD_MASS = 0.025
 #: Travel of a pad's slide joint along its outward face normal: 6 mm in, 0.5 mm out.
 #: simulation-notes used 4 mm; the gripper's N_eps = 3 counts close each finger 2.1 mm,
 #: which with the light-contact preload (up to ~2 mm on a 500 N/m pad) would reach 4 mm.
@@ -445,6 +453,71 @@ def add_object(
             )
             _surface(ridge, spec)
     return body
+
+
+def _object_pads(model: mujoco.MjModel) -> list[tuple[int, list[int]]]:
+    """(object body id, its pad body ids) for every object of a compiled model."""
+    pads: dict[int, list[int]] = {}
+    for b in range(1, model.nbody):
+        full = model.body(b).name
+        parent = int(model.body_parentid[b])
+        if parent == 0 and full.startswith(OBJECT_PREFIX):
+            pads.setdefault(b, [])
+        elif parent in pads and full.rsplit("/", 1)[-1] in dict(PAD_SIDES):
+            pads[parent].append(b)
+    return [(root, ids) for root, ids in pads.items() if ids]
+
+
+#: Model fields :func:`pad_mass` changes, directly or through ``mj_setConst``.
+_MASS_FIELDS = (
+    "body_mass", "body_ipos", "body_inertia", "dof_damping", "body_subtreemass",
+    "body_invweight0", "dof_invweight0", "dof_M0", "tendon_invweight0", "actuator_acc0",
+    "dof_length", "bvh_aabb",
+)
+
+
+@contextmanager
+def pad_mass(model: mujoco.MjModel, mass: float = LIFT_PAD_MASS) -> Iterator[None]:
+    """Give every object's pads ``mass`` for the duration, and restore the model after.
+
+    The pad mass is a numerical choice of the compliant layer, not an object property:
+    each object's core gives up what its pads gain, so its total mass and centre of mass
+    stay (the core's inertial is moved and its inertia scaled), and the pad springs stay
+    critically damped (damping scaled with sqrt(mass)). The model's derived constants
+    (``mj_setConst``) are recomputed, and restored exactly afterwards.
+
+    Raises:
+        SceneError: if an object is too light for two pads of ``mass``.
+    """
+    if not (math.isfinite(mass) and mass > 0):
+        raise SceneError(f"pad mass must be positive (kg), got {mass!r}")
+    saved = {f: getattr(model, f).copy() for f in _MASS_FIELDS}
+    meaninertia = model.stat.meaninertia
+    try:
+        for root, pads in _object_pads(model):
+            old_pads = model.body_mass[pads]
+            core_old = float(model.body_mass[root])
+            core_new = core_old + float(old_pads.sum()) - mass * len(pads)
+            if core_new <= 0:
+                raise SceneError(
+                    f"object {model.body(root).name!r} is too light for {len(pads)} pads of "
+                    f"{mass} kg"
+                )
+            ratio = core_new / core_old
+            model.body_mass[root] = core_new
+            model.body_ipos[root] /= ratio
+            model.body_inertia[root] *= ratio
+            for pad, old in zip(pads, old_pads):
+                model.body_mass[pad] = mass
+                model.body_inertia[pad] *= mass / old
+                dof = model.body_dofadr[pad]
+                model.dof_damping[dof] *= math.sqrt(mass / old)
+        mujoco.mj_setConst(model, mujoco.MjData(model))
+        yield
+    finally:
+        for f, v in saved.items():
+            getattr(model, f)[:] = v
+        model.stat.meaninertia = meaninertia
 
 
 def object_names(model: mujoco.MjModel) -> list[str]:

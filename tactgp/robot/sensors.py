@@ -163,6 +163,8 @@ class SensorRecorder:
         self._rot = np.zeros((0, len(FINGERS), 9))
         self._phases: dict[str, tuple[int, int]] = {}
         self._open_phase: tuple[str, int] | None = None
+        # The timestep stays fixed during a recording (an action sets it first).
+        self._dt = float(sim.model.opt.timestep)
 
     def __len__(self) -> int:
         return self._n
@@ -200,7 +202,7 @@ class SensorRecorder:
         self._rot[n] = d.site_xmat[sites]
         # mj_step evaluates sensors and poses before it integrates: they belong to the
         # state one step before data.time.
-        self._time[n] = d.time - self.sim.model.opt.timestep
+        self._time[n] = d.time - self._dt
         self._n = n + 1
         return f
 

@@ -57,9 +57,12 @@ class Sim:
         self.check()
 
     def step(self, nsteps: int = 1) -> None:
-        """Advance ``nsteps`` physics steps; raise if the state diverges."""
-        for _ in range(nsteps):
-            mujoco.mj_step(self.model, self.data)
+        """Advance ``nsteps`` physics steps; raise if the state diverges.
+
+        MuJoCo's warning counters accumulate over the steps, so one check after all of
+        them still catches a divergence in any.
+        """
+        mujoco.mj_step(self.model, self.data, nsteps)
         self.check()
 
     def check(self) -> None:

@@ -29,6 +29,12 @@ MOCAP_BODY = "wrist_target"
 #: Weld stiffness: solref time constant (s) and damping ratio; 2 timesteps, as stiff as
 #: MuJoCo's soft constraints go stably.
 WELD_SOLREF = (0.001, 1.0)
+#: Weld impedance: harder than MuJoCo's default (0.9, 0.95). MuJoCo keeps a time constant
+#: >= 2 timesteps, so at the actions' 1 ms / 1.5 ms steps the 1 ms weld turns into 2-3 ms;
+#: with the default impedance the wrist then lagged so far that the tips slid 29.35 of
+#: 30 mm (29.81 at 0.5 ms); with this one 29.77 mm at 1 ms. Not harder: (0.99, 0.999)
+#: made 1 ms presses of glass_ribbed and wood_bar_weighted read half their force change.
+WELD_SOLIMP = (0.97, 0.995, 0.001, 0.5, 2.0)
 #: The object's scene name.
 OBJECT_NAME = "target"
 
@@ -124,12 +130,21 @@ def build_hand_world(
     wrist = world.worldbody.add_body(name=WRIST_BODY, **pose)
     wrist.add_freejoint()
     gr.add_gripper(wrist)
+    # The arm's servos hold the flange wherever it is sent; here the hand's 1.7 kg would
+    # hang on the weld instead and tilt it (MuJoCo keeps a weld's time constant >= 2
+    # timesteps: at the lift's 1.5 ms the tips sagged 1.1 mm). Gravity compensation on
+    # the wrist, palm and phalanges (not the domes, whose weight the sensors weigh) takes
+    # that load off the weld.
+    carried = (gr.PALM_BODY, *gr.FINGER_BODY.values())
+    for name in (WRIST_BODY, *(f"gripper/{b}" for b in carried)):
+        world.body(name).gravcomp = 1.0
     world.add_equality(
         type=mujoco.mjtEq.mjEQ_WELD,
         objtype=mujoco.mjtObj.mjOBJ_BODY,
         name1=MOCAP_BODY,
         name2=WRIST_BODY,
         solref=list(WELD_SOLREF),
+        solimp=list(WELD_SOLIMP),
     )
     add_object(world.worldbody, spec, position, yaw, OBJECT_NAME)
     model = world.compile()

@@ -176,12 +176,37 @@ def test_light_grip_slips_and_is_regrasped():
 
 def test_lift_fails_clearly_after_max_tries_and_restores_options():
     w = build_hand_world()
-    opt = w.sim.model.opt
-    before = (opt.impratio, opt.noslip_iterations, w.sim.model.geom_condim.copy())
+    m = w.sim.model
+    opt = m.opt
+    before = (opt.impratio, opt.noslip_iterations, opt.timestep, opt.tolerance)
+    arrays = {f: getattr(m, f).copy() for f in ("geom_condim", "body_mass", "dof_damping")}
     with pytest.raises(RobotError, match="slipped in all 1 tries"):
         _run("lift", w, options=actions.LiftOptions(grip_force=0.3, max_tries=1))
-    assert (opt.impratio, opt.noslip_iterations) == before[:2]
-    np.testing.assert_array_equal(w.sim.model.geom_condim, before[2])
+    assert (opt.impratio, opt.noslip_iterations, opt.timestep, opt.tolerance) == before
+    for f, v in arrays.items():
+        np.testing.assert_array_equal(getattr(m, f), v)
+
+
+@pytest.mark.parametrize("kind", ["press", "slide", "lift"])
+def test_actions_step_at_their_own_timestep_and_restore_the_model(kind):
+    """press and slide at 1 ms, lift at 1.5 ms (the sensor stays at 333.33 Hz); the
+    model's 0.5 ms, solver options and pad masses are back afterwards."""
+    w = build_hand_world()
+    m = w.sim.model
+    before = (m.opt.timestep, m.opt.tolerance, m.opt.impratio, m.body_mass.copy())
+    seen = []
+    step = w.sim.step
+
+    def recording_step(n: int = 1) -> None:
+        seen.append(m.opt.timestep)
+        step(n)
+
+    w.sim.step = recording_step
+    sig = _run(kind, w, seed=1)
+    assert set(seen) == {0.0015 if kind == "lift" else 0.001}
+    np.testing.assert_allclose(np.diff(sig.time), 0.003, atol=1e-9)
+    assert (m.opt.timestep, m.opt.tolerance, m.opt.impratio) == before[:3]
+    np.testing.assert_array_equal(m.body_mass, before[3])
 
 
 def test_impossible_requests_raise_robot_error():

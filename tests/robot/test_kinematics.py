@@ -13,6 +13,7 @@ from tactgp.errors import RobotError
 from tactgp.robot import arm
 from tactgp.robot.kinematics import (
     ArmKinematics,
+    ArmToolDriver,
     mat_to_quat,
     patch_joint_type_map,
     quat_to_mat,
@@ -151,3 +152,29 @@ def test_cartesian_path_is_straight_and_continuous(kin):
 def test_quaternion_helpers_round_trip():
     q = np.array([0.5, 0.5, -0.5, 0.5])
     np.testing.assert_allclose(mat_to_quat(quat_to_mat(q)), q, atol=1e-12)
+
+
+def test_tool_driver_extrapolation_matches_exact_ik_along_lines(monkeypatch):
+    from tactgp.robot.world import build_world, home_wrist_pose
+
+    world = build_world(None)
+    tool, kin = world.tool, world.tool.kinematics
+    pos, quat = home_wrist_pose(world.workspace)
+    tool.reset(pos, quat)
+    R = quat_to_mat(quat)
+    exact_ik = kin.ik_branch
+    solves = []
+    monkeypatch.setattr(kin, "ik_branch", lambda *a, **k: solves.append(1) or exact_ik(*a, **k))
+    # a 30 mm vertical line in 0.03 mm ticks (a slide), then a turn onto a horizontal line
+    tick = 0.03e-3
+    path = [pos + np.array([0, 0, tick * i]) for i in range(1000)]
+    path += [path[-1] + np.array([tick * i, 0, 0]) for i in range(1, 200)]
+    for p in path:
+        tool.set_target(p, quat)
+        # the adaptive step keeps the error near 1e-6 rad (about 1 um at the fingertip,
+        # far below the servos' tracking error)
+        np.testing.assert_allclose(tool.q_target, exact_ik(p, R, tool.branch, tool.q_target),
+                                   rtol=0, atol=3e-6)
+    # at most one exact solve per 0.5 mm of travel, and far fewer than ticks
+    travel = tick * (len(path) - 1)
+    assert travel / ArmToolDriver.EXTRAPOLATION_STEP <= len(solves) < 0.3 * len(path)

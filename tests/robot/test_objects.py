@@ -326,3 +326,39 @@ def test_add_object_rejects_bad_arguments() -> None:
         O.add_object(ms.worldbody, s, (0.0, 0.0), np.inf, "a")
     with pytest.raises(SceneError, match="name"):
         O.add_object(ms.worldbody, s, (0.0, 0.0), 0.0, "a/b")
+
+
+def test_pad_mass_keeps_total_mass_and_com_and_restores_the_model() -> None:
+    specs = [(CATALOGUE["foam_block"], (0.0, 0.0), 0.0), (CATALOGUE["metal_bar"], (0.3, 0.0), 1.0)]
+    sim = Sim(_world(specs).compile())
+    m = sim.model
+    saved = {f: getattr(m, f).copy() for f in ("body_mass", "body_ipos", "body_inertia",
+                                               "dof_damping", "body_subtreemass",
+                                               "dof_invweight0", "body_invweight0")}
+
+    def com(name: str) -> tuple[float, np.ndarray]:
+        sim.forward()
+        root = m.body(O.object_body_name(name)).id
+        ids = [b for b in range(m.nbody) if m.body_rootid[b] == root]
+        mass = m.body_mass[ids]
+        return float(mass.sum()), (sim.data.xipos[ids] * mass[:, None]).sum(0) / mass.sum()
+
+    before = {s.name: com(s.name) for s, _, _ in specs}
+    with O.pad_mass(m, 0.025):
+        for s, _, _ in specs:
+            root = m.body(O.object_body_name(s.name)).id
+            pads = [b for b in range(m.nbody) if m.body_parentid[b] == root]
+            np.testing.assert_allclose(m.body_mass[pads], 0.025)
+            mass, c = com(s.name)
+            assert mass == pytest.approx(s.mass, rel=1e-12)
+            np.testing.assert_allclose(c, before[s.name][1], atol=1e-12)
+        assert m.body_subtreemass[m.body(O.object_body_name("foam_block")).id] == pytest.approx(
+            CATALOGUE["foam_block"].mass
+        )
+    for f, v in saved.items():
+        np.testing.assert_array_equal(getattr(m, f), v)
+    with pytest.raises(SceneError, match="too light"), O.pad_mass(m, 0.05):
+        pass
+    for f, v in saved.items():
+        np.testing.assert_array_equal(getattr(m, f), v)
+
