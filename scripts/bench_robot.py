@@ -24,6 +24,7 @@ import time
 
 import numpy as np
 
+from tactgp.robot import actions
 from tactgp.robot.objects import load_catalogue
 from tactgp.robot.robot import TactileRobot
 from tactgp.robot.scene import generate_scene
@@ -57,7 +58,9 @@ def main() -> None:
     scene = generate_scene(catalogue, 5, seed=args.seed)
     robot = TactileRobot(scene, catalogue=catalogue, seed=args.seed)
     probe_dt = robot.probe_config.timestep
-    action_dt = robot.sim.model.opt.timestep
+    # each action runs at its own physics timestep (its options' default)
+    action_dt = {"press": actions.PressOptions().timestep, "slide": actions.SlideOptions().timestep,
+                 "lift": actions.LiftOptions().timestep}
     rng = np.random.default_rng(args.seed)
     rows: dict[str, list[tuple[float, float, float, float]]] = {
         "probe (dynamic, contact)": [], "probe (dynamic, no contact)": [],
@@ -85,7 +88,7 @@ def main() -> None:
             est = robot.true_estimate(obj.label)
             for name in ("press", "slide", "lift"):
                 rows[name].append(_measure(robot, lambda n=name, e=est: getattr(robot, n)(e),
-                                           action_dt))
+                                           action_dt[name]))
 
     print(f"5-object scene (seed {args.seed}: {[o.name for o in scene.objects]}), "
           f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}")
