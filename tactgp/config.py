@@ -13,7 +13,7 @@ as :class:`tactgp.errors.ConfigError` naming the value and listing what is valid
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -90,6 +90,42 @@ def compose_config(
         raise ConfigError(hint or f"bad configuration override in {overrides}: {exc}") from None
 
 
+def factory(node: DictConfig | dict | Callable[..., Any]) -> Callable[..., Any]:
+    """A ``_partial_`` config node as a factory, instantiated once.
+
+    Hydra's instantiation costs ~10 ms a call; loops that build a model or an
+    acquisition function at every step make the factory once and call it. A callable
+    (e.g. a class) is returned as it is.
+
+    Raises:
+        ConfigError: the node cannot be instantiated or is not ``_partial_``; the
+            factory's calls raise it too when the options do not fit the target, naming
+            the target and its options.
+    """
+    if not isinstance(node, (DictConfig, dict)):
+        if not callable(node):
+            raise ConfigError(f"expected a config node with _target_ or a callable, got "
+                              f"{type(node).__name__}")
+        return node
+    cfg = OmegaConf.create(node) if isinstance(node, dict) else node
+    target = cfg.get("_target_", "<no _target_>")
+    if not cfg.get("_partial_", False):
+        raise ConfigError(f"the config node of {target} must set _partial_: true")
+    try:
+        partial = instantiate(cfg)
+    except InstantiationException as exc:
+        raise ConfigError(f"cannot build {target}: {exc}") from None
+    options = {k: v for k, v in OmegaConf.to_container(cfg).items() if k[0] != "_"}
+
+    def make(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return partial(*args, **kwargs)
+        except TypeError as exc:
+            raise ConfigError(f"cannot build {target} with options {options}: {exc}") from None
+
+    return make
+
+
 def build(node: DictConfig | dict, *args: Any, **runtime: Any) -> Any:
     """Instantiate a config node and, when it is a ``_partial_`` factory, call it.
 
@@ -106,15 +142,9 @@ def build(node: DictConfig | dict, *args: Any, **runtime: Any) -> Any:
     """
     if isinstance(node, dict):
         node = OmegaConf.create(node)
-    target = node.get("_target_", "<no _target_>")
+    if node.get("_partial_", False):
+        return factory(node)(*args, **runtime)
     try:
-        obj = instantiate(node)
+        return instantiate(node)
     except InstantiationException as exc:
-        raise ConfigError(f"cannot build {target}: {exc}") from None
-    if not callable(obj) or not node.get("_partial_", False):
-        return obj
-    try:
-        return obj(*args, **runtime)
-    except TypeError as exc:
-        options = {k: v for k, v in OmegaConf.to_container(node).items() if k[0] != "_"}
-        raise ConfigError(f"cannot build {target} with options {options}: {exc}") from None
+        raise ConfigError(f"cannot build {node.get('_target_')}: {exc}") from None

@@ -31,7 +31,7 @@ import torch
 from omegaconf import DictConfig
 
 from tactgp.acquisition import select_discrete
-from tactgp.config import build
+from tactgp.config import factory
 from tactgp.errors import ConfigError
 from tactgp.models import IncrementalGPR
 from tactgp.perception.localisation import (
@@ -216,7 +216,8 @@ def explore_direction(
     ref = IncrementalGPR(X, y, hyperparameters="fixed", lengthscale=reference.lengthscale,
                          outputscale=reference.outputscale, noise=reference.noise,
                          candidates=C)
-    model = build(model_config, X, y)
+    make_model, make_acquisition = factory(model_config), factory(acquisition_config)
+    model = make_model(X, y)
 
     def record() -> None:
         with torch.no_grad():
@@ -231,7 +232,7 @@ def explore_direction(
         if tau > 0 and result.total_variance[-1] < tau:
             result.stopped_by = "tau"
             break
-        acqf = build(acquisition_config, model, C)
+        acqf = make_acquisition(model, C)
         i = select_discrete(acqf, C, exclude=result.order)
         do_probe(i)
         n_chosen += 1
@@ -239,7 +240,7 @@ def explore_direction(
         if hasattr(model, "add_observation"):
             model.add_observation(C[i], result.depths[-1])
         else:
-            model = build(model_config, *observed())
+            model = make_model(*observed())
         record()
     return result
 

@@ -57,12 +57,11 @@ from typing import Any, Protocol
 
 import numpy as np
 import torch
-from hydra.errors import InstantiationException
-from hydra.utils import instantiate
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from tactgp.acquisition import LearningState, pair_entropy, select_discrete
 from tactgp.acquisition.learning import ACTION_ALIASES, DEFAULT_PROPERTY_NAMES
+from tactgp.config import factory
 from tactgp.errors import ConfigError, InvalidInputError
 
 #: One action on one object: (object index, property name) -> its feature vector.
@@ -186,43 +185,6 @@ def resolve_properties(properties: Sequence[str]) -> tuple[str, ...]:
             raise ConfigError(f"property {p!r} is listed twice in {list(properties)!r}")
         names.append(name)
     return tuple(names)
-
-
-def config_factory(node: DictConfig | dict | Callable[..., Any]) -> Callable[..., Any]:
-    """A ``_partial_`` config node (classifier or acquisition) as a factory, built once.
-
-    :func:`tactgp.config.build` instantiates the node at every call, ~10 ms of Hydra
-    each; ATOL calls its factories some 60 times per run. Here the node is instantiated
-    once, and the factory's calls raise :class:`ConfigError` as ``build`` does. A
-    callable (e.g. a classifier class) is returned as it is.
-
-    Raises:
-        ConfigError: the node cannot be built, or is not a ``_partial_`` factory.
-    """
-    if not isinstance(node, (DictConfig, dict)):
-        if not callable(node):
-            raise ConfigError(
-                f"expected a config node with _target_ or a callable, got "
-                f"{type(node).__name__}"
-            )
-        return node
-    cfg = OmegaConf.create(node) if isinstance(node, dict) else node
-    target = cfg.get("_target_", "<no _target_>")
-    if not cfg.get("_partial_", False):
-        raise ConfigError(f"the config node of {target} must set _partial_: true")
-    try:
-        partial = instantiate(cfg)
-    except InstantiationException as exc:
-        raise ConfigError(f"cannot build {target}: {exc}") from None
-    options = {k: v for k, v in OmegaConf.to_container(cfg).items() if k[0] != "_"}
-
-    def make(*args: Any, **kwargs: Any) -> Any:
-        try:
-            return partial(*args, **kwargs)
-        except TypeError as exc:
-            raise ConfigError(f"cannot build {target} with options {options}: {exc}") from None
-
-    return make
 
 
 def fit_classifier(
@@ -453,8 +415,8 @@ def learn_objects(
     _check_settings(n_objects, K, budget, retune_every, entropy_patience, entropy_tol)
     if test_set is not None:
         test_set = check_test_set(test_set, names, n_objects)
-    make_classifier = config_factory(classifier)
-    make_acquisition = config_factory(acquisition)
+    make_classifier = factory(classifier)
+    make_acquisition = factory(acquisition)
     result = LearnResult(names, int(n_objects), K * n_objects)
     result.property_accuracy = {name: [] for name in names}
     dims: dict[str, int] = {}

@@ -60,13 +60,13 @@ from omegaconf import DictConfig
 
 from tactgp.acquisition import RecognitionState, confusion_matrices, select_discrete
 from tactgp.acquisition.action import update_belief
+from tactgp.config import factory
 from tactgp.errors import ConfigError, InvalidInputError
 from tactgp.tasks.learn import (
     Classifier,
     ClassifierFactory,
     LearnResult,
     class_shares,
-    config_factory,
     fit_classifier,
     resolve_properties,
 )
@@ -177,7 +177,7 @@ class ObservationModel:
             features, labels, class_names: As :meth:`from_classifiers`; the labels are
                 the classes 0..N-1, every class present in every property.
         """
-        make = config_factory(classifier)
+        make = factory(classifier)
         n = 1 + max(int(np.max(labels[name])) for name in features)
         fitted = {name: fit_classifier(make, np.asarray(features[name], dtype=np.float64),
                                        np.asarray(labels[name]), n)
@@ -320,7 +320,7 @@ def discriminate(
     """
     threshold = _check_probability(threshold, "threshold")
     max_actions = _check_max_actions(max_actions)
-    make_acquisition = config_factory(acquisition)
+    make_acquisition = factory(acquisition)
     belief = torch.full((model.n_classes,), 1.0 / model.n_classes, dtype=torch.float64)
     counts = torch.zeros(len(model.property_names), dtype=torch.float64)
     beliefs, actions = [belief], []
@@ -407,7 +407,7 @@ def search_target(
             f"target search needs the binary target-vs-non-target model "
             f"(target_observation_model), got one of {model.n_classes} classes"
         )
-    make_acquisition = config_factory(acquisition)
+    make_acquisition = factory(acquisition)
     decisions = []
     for obj in objects:
         belief = torch.full((2,), 0.5, dtype=torch.float64)
