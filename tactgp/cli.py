@@ -108,7 +108,8 @@ def run_exploration(cfg: DictConfig, run_dir: Path, *, show_progress: bool = Tru
     logger = RobotLogger(rrd, recording_id=run_dir.name) if rrd else None
     robot = TactileRobot(scene, catalogue=catalogue, workspace=workspace,
                          sensor=SensorConfig(noise_std=float(cfg.robot.sensor_noise)),
-                         seed=int(cfg.robot.seed), logger=logger)
+                         seed=int(cfg.robot.seed), logger=logger,
+                         min_gap=0.0 if cfg.scene.allow_touching else float(cfg.scene.min_gap))
     mode = str(cfg.explore.probe_mode)
     count = [0]
 

@@ -59,6 +59,8 @@ class TactileRobot:
         mount: "arm" (the UR10) or "mocap" (the hand on a mocap wrist, for tests).
         logger: an optional Rerun logger (:class:`tactgp.logging.RobotLogger`) that
             records every action.
+        min_gap: the smallest gap between objects the scene check accepts (m); the
+            scene module's default (20 mm) when None, 0 for touching objects.
 
     Attributes:
         world: the MuJoCo world and its handles.
@@ -76,11 +78,13 @@ class TactileRobot:
         probe_config: ProbeConfig | None = None,
         mount: str = "arm",
         logger: RobotLogger | None = None,
+        min_gap: float | None = None,
     ) -> None:
         self.catalogue = catalogue if catalogue is not None else objects_mod.load_catalogue()
         self.scene = scene
+        gap = {} if min_gap is None else {"min_gap": min_gap}
         self.world: World = build_world(
-            scene, catalogue=self.catalogue, workspace=workspace, mount=mount
+            scene, catalogue=self.catalogue, workspace=workspace, mount=mount, **gap
         )
         if isinstance(sensor, SensorModel):
             self.sensor = sensor

@@ -133,6 +133,7 @@ def build_world(
     *,
     catalogue: Mapping[str, objects_mod.ObjectSpec] | None = None,
     validate: bool = True,
+    min_gap: float = scene_mod.DEFAULT_MIN_GAP,
     mount: str = "arm",
     workspace: Workspace | None = None,
     base_position: tuple[float, float, float] = arm_mod.BASE_POSITION,
@@ -145,6 +146,8 @@ def build_world(
         catalogue: the objects by name (the package's catalogue when omitted).
         validate: check the scene first (:func:`tactgp.robot.scene.validate`: known
             names, inside the workspace, no overlaps).
+        min_gap: the smallest gap between footprints that validation accepts (m); 0
+            admits touching objects (E1's variant).
         mount: "arm" (the UR10 carries the gripper) or "mocap" (a mocap body welded to a
             free wrist carries it: no arm dynamics, for tests).
         workspace: the workspace on the table (default :class:`Workspace`).
@@ -196,7 +199,7 @@ def build_world(
     if scene is not None:
         cat = catalogue if catalogue is not None else objects_mod.load_catalogue()
         if validate:
-            scene_mod.validate(scene, cat, ws)
+            scene_mod.validate(scene, cat, ws, min_gap=min_gap)
         scene_mod.add_scene(spec.worldbody, scene, cat)
         names = [o.label for o in scene.objects]
         # Pads are meant never to touch the table (objects.py keeps them inset); a pushed,

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
-from tactgp.errors import ConfigError, PhysicsDivergenceError
+from tactgp.errors import ConfigError, PhysicsDivergenceError, SceneError
 from tactgp.robot.objects import pad_joint_name
 from tactgp.robot.robot import TactileRobot
 from tactgp.robot.scene import PlacedObject, Scene
@@ -59,3 +61,12 @@ def test_divergence_is_raised_not_returned():
     d.qpos[m.jnt_qposadr[j]] = -0.003
     with pytest.raises(PhysicsDivergenceError, match="diverged"):
         robot.probe("X+", (0.5, 0.03))
+
+
+def test_touching_scene_needs_min_gap_zero():
+    scene = Scene.from_yaml(
+        Path(__file__).parents[2] / "tactgp/data/scenes/example_5_touching.yaml")
+    with pytest.raises(SceneError, match=r"only 0.2 mm from object 0.*minimum gap is 20.0 mm"):
+        TactileRobot(scene)
+    robot = TactileRobot(scene, min_gap=0.0)
+    assert len(robot.world.object_geoms) == 5
