@@ -1,0 +1,34 @@
+# @package _global_
+# E4, active object discrimination (experiments.md E4; method.md section 4; paper §8.2.3 A,
+# Figs. 15, 17): per E3 group, the ATOL models after its 45 samples (the group's first
+# repetition, re-learned deterministically from E3's settings and checked against E3's
+# saved run), then each of the 5 objects x 5 trials discriminated with CMUM, EER and random
+# selection until MAP > 0.9 or 7 actions. Run: python scripts/e4.py [overrides].
+#
+# The actions are not re-simulated: each observation replays a recorded outcome of the
+# simulated robot (by default the E2 test set, never trained on). Localisation of a
+# re-arranged workspace is not part of this run (the recordings carry E2's localisation
+# error; no object is missed).
+defaults:
+  - e3                      # E3's settings: the groups, pool, features and learning
+
+e4:
+  # name in the results -> acquisition/action option (configs/acquisition/action/<option>.yaml;
+  # each trial sets the seed of those that have one)
+  selectors:
+    cmum: cmum
+    eer: eer
+    random: random
+  trials: 5                 # per object
+  threshold: 0.9            # stop once max_o b(o) > threshold
+  max_actions: 7
+  # Belief update: p(z | o) proportional to p(o | z) / p_train(o) (the spec's default,
+  # "corrected"), and the paper's p(o | z) ("paper"); both are run on the same draws.
+  belief_updates:
+    corrected: true
+    paper: false
+  observations: test_set    # test_set (E2's table) | pool (the training pool)
+  workers: 2
+  out_dir: runs/e4
+  results_dir: docs/results/e4
+  stage: all                # all | run | report

@@ -1,0 +1,36 @@
+# @package _global_
+# E5, active target search (experiments.md E5; method.md section 4; paper §8.2.3 B, Fig. 18):
+# per E3 group and trial, 2 of the 5 learned objects replaced by 2 objects drawn from the
+# 15 not learned, one target drawn among the 3 remaining learned ones, every one of the 5
+# workspace objects examined (target when p(target) > 0.9, non-target when < 0.1, else
+# after 7 actions the larger), with CMUM, EER and random selection and both belief updates.
+# Run: python scripts/e5.py [overrides].
+#
+# The actions are not re-simulated: each observation replays a recorded outcome of the
+# simulated robot (by default the E2 test set). Localisation is not part of this run.
+defaults:
+  - e3                      # E3's settings: the groups, pool, features and learning
+
+e5:
+  # name in the results -> acquisition/action option (configs/acquisition/action/<option>.yaml;
+  # each trial sets the seed of those that have one)
+  selectors:
+    cmum: cmum
+    eer: eer
+    random: random
+  trials: 5                 # per group: each draws the replaced, unknown and target objects
+  n_unknown: 2              # learned objects replaced by never-learned ones
+  target_threshold: 0.9     # tau_1
+  non_target_threshold: 0.1 # tau_2
+  max_actions: 7
+  # Belief update: "corrected" = p(z | o) proportional to p(o | z) / p_train(o) (the spec's
+  # default; pushes objects unlike anything learned towards the minority class, the
+  # target), "paper" = the classifier's p(o | z) used directly.
+  belief_updates:
+    corrected: true
+    paper: false
+  observations: test_set    # test_set (E2's table) | pool
+  workers: 2
+  out_dir: runs/e5
+  results_dir: docs/results/e5
+  stage: all                # all | run | report

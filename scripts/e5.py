@@ -1,0 +1,328 @@
+"""E5, active target search (experiments.md E5; Kaboli et al. 2018 §8.2.3 B; Fig. 18).
+
+For each of E3's groups, ATOL's models after its 45 samples (the group's first
+repetition, re-learned as in E4, :func:`e3.atol_model`); then, in each trial, 2 of the 5
+learned objects are replaced by 2 objects drawn from the 15 not learned in this group,
+one target is drawn among the 3 remaining learned objects, the learned training data are
+relabelled target / non-target and one binary GPC per property fitted
+(:func:`tactgp.tasks.recognise.target_observation_model`), and every one of the 5
+workspace objects is examined (:func:`tactgp.tasks.recognise.search_target`): target when
+p(target) > 0.9, non-target when p(target) < 0.1, after 7 actions the larger one. Each
+selector (CMUM, EER, random) and each belief update replays the same seeded recordings.
+
+Both belief updates are reported: ``corrected`` (``p(z | o) ∝ p(o | z) / p_train(o)``,
+the spec's default) and ``paper`` (the classifier's output directly). The loops' author
+found that the correction pushes an object unlike anything learned (binary outputs 1/2
+far from the data) towards the minority class, i.e. the target: the unknown objects'
+rows show how much that matters here.
+
+Replayed, not re-simulated: an observation is a recorded outcome of the simulated robot
+(by default from the E2 test set; the unknown objects' recordings come from it too).
+Localisation is not part of this run (no object is missed).
+
+One command::
+
+    python scripts/e5.py                     # run (resumable), then the report
+    python scripts/e5.py e3.groups=2 e5.trials=1 e5.workers=1
+    python scripts/e5.py e5.stage=report
+
+Writes ``runs/e5/jobs/g<group>.json`` and ``docs/results/e5/`` (``report.md``,
+``summary.csv``, ``decisions.csv``, ``fig18_target_search.png``). Seeding:
+:func:`trial_seed`, nowhere else.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import json  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from collections.abc import Sequence  # noqa: E402
+from pathlib import Path  # noqa: E402
+from typing import Any  # noqa: E402
+
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import e3  # noqa: E402
+import e4  # noqa: E402
+from _pool import PoolSampler, derive_seed, write_atomic  # noqa: E402
+
+from tactgp.errors import ConfigError  # noqa: E402
+from tactgp.tasks.recognise import search_target, target_observation_model  # noqa: E402
+
+#: This experiment's key in every derived seed.
+EXPERIMENT = 5
+#: The published values (experiments.md E5): (finding the target, leaving non-targets).
+PAPER = {"cmum": (0.99, 0.97), "eer": (0.87, 0.92), "random": (0.90, 0.94)}
+PAPER_STEPS_NOTE = "CMUM and EER up to 24% fewer decision steps than random to find the target"
+
+
+# --- seeding: the one place ---------------------------------------------------------------
+
+
+def trial_seed(settings: dict[str, Any], group: int, trial: int) -> int:
+    """The seed of one trial: which objects are replaced, by which unknown objects, the
+    target, the observation order and the random selector's draws."""
+    return derive_seed(settings["e3"]["seed"], EXPERIMENT, group, trial)
+
+
+def draw_workspace(settings: dict[str, Any], labels: Sequence[int], all_labels: Sequence[int],
+                   seed: int) -> tuple[list[int], int]:
+    """One trial's workspace and target.
+
+    Returns:
+        (catalogue labels of the workspace's objects: the kept learned ones in group
+        order, then the unknown ones; the target's object index among the learned).
+    """
+    n_unknown = int(settings["n_unknown"])
+    others = [v for v in all_labels if v not in labels]
+    if not 0 <= n_unknown < len(labels) or n_unknown > len(others):
+        raise ConfigError(
+            f"e5.n_unknown must be in [0, {min(len(labels) - 1, len(others))}] for groups "
+            f"of {len(labels)} among {len(all_labels)} objects, got {n_unknown}"
+        )
+    rng = np.random.default_rng(seed)
+    replaced = set(rng.choice(len(labels), n_unknown, replace=False).tolist())
+    unknown = [int(v) for v in rng.choice(others, n_unknown, replace=False)]
+    kept = [i for i in range(len(labels)) if i not in replaced]
+    target = int(rng.choice(kept))
+    return [labels[i] for i in kept] + unknown, target
+
+
+# --- one group ----------------------------------------------------------------------------
+
+
+def run_group(settings: dict[str, Any], group: int) -> dict[str, Any]:
+    """Every trial of one group, with every selector and belief update."""
+    torch.set_num_threads(1)
+    t0 = time.perf_counter()
+    s3 = settings["e3"]
+    result, labels, same_as_e3 = e3.atol_model(s3, group)
+    table = e4.observation_table(settings)
+    features, train_labels = result.training_data()
+    rows = []
+    for trial in range(int(settings["trials"])):
+        seed = trial_seed(settings, group, trial)
+        workspace, target = draw_workspace(settings, labels, table.labels, seed)
+        model = target_observation_model(s3["classifier"], features, train_labels, target)
+        for update, correction in settings["belief_updates"].items():
+            for selector in settings["selectors"]:
+                sampler = PoolSampler(table, workspace, seed)
+                decisions = search_target(
+                    sampler, list(range(len(workspace))), model,
+                    e4.selector_node(settings, selector, seed),
+                    target_threshold=float(settings["target_threshold"]),
+                    non_target_threshold=float(settings["non_target_threshold"]),
+                    max_actions=int(settings["max_actions"]),
+                    prior_correction=bool(correction),
+                )
+                for d in decisions:
+                    label = workspace[d.object]
+                    kind = ("target" if label == labels[target]
+                            else "known" if label in labels else "unknown")
+                    rows.append({
+                        "trial": trial, "update": update, "selector": selector,
+                        "object": table.object_names[label], "kind": kind,
+                        "is_target": d.is_target,
+                        "correct": d.is_target == (kind == "target"), "steps": d.steps,
+                        "stopped_by": d.stopped_by, "p_target": float(d.p_target[-1]),
+                        "actions": d.actions,
+                    })
+    record = {"group": group, "labels": labels,
+              "objects": [table.object_names[v] for v in labels],
+              "model_matches_e3": same_as_e3, "rows": rows,
+              "wall_s": time.perf_counter() - t0}
+    write_atomic(e4.job_path(settings, group), json.dumps(record))
+    return record
+
+
+# --- the report ---------------------------------------------------------------------------
+
+
+def summarise(results: list[dict[str, Any]], settings: dict[str, Any]) -> list[dict[str, Any]]:
+    """Per belief update and selector: accuracy and steps for the target, all
+    non-targets, and the known and unknown non-targets apart."""
+    rows = [r for res in results for r in res["rows"]]
+    out = []
+    for update in settings["belief_updates"]:
+        for selector in settings["selectors"]:
+            rr = [r for r in rows if r["update"] == update and r["selector"] == selector]
+            if not rr:
+                continue
+
+            def of(kinds: tuple[str, ...], key: str, rr=rr) -> float:
+                vals = [r[key] for r in rr if r["kind"] in kinds]
+                return float(np.mean(vals)) if vals else float("nan")
+
+            out.append({
+                "update": update, "selector": selector,
+                "targets": sum(r["kind"] == "target" for r in rr),
+                "non_targets": sum(r["kind"] != "target" for r in rr),
+                "target_accuracy": of(("target",), "correct"),
+                "non_target_accuracy": of(("known", "unknown"), "correct"),
+                "known_non_target_accuracy": of(("known",), "correct"),
+                "unknown_accuracy": of(("unknown",), "correct"),
+                "target_steps": of(("target",), "steps"),
+                "non_target_steps": of(("known", "unknown"), "steps"),
+                "known_non_target_steps": of(("known",), "steps"),
+                "unknown_steps": of(("unknown",), "steps"),
+            })
+    return out
+
+
+def report(settings: dict[str, Any]) -> dict[str, Any]:
+    """Figures, tables and ``report.md`` from the result files alone."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    results = e4.load_results(settings)
+    out = Path(settings["results_dir"])
+    out.mkdir(parents=True, exist_ok=True)
+    summary = summarise(results, settings)
+    keys = list(summary[0]) if summary else []
+    write_atomic(out / "summary.csv", "\n".join(
+        [",".join(keys)] + [",".join(f"{r[k]:.4f}" if isinstance(r[k], float) else str(r[k])
+                                     for k in keys) for r in summary]) + "\n")
+    lines = ["group,trial,update,selector,object,kind,decided_target,correct,steps,"
+             "stopped_by,p_target,actions"]
+    for res in results:
+        for r in res["rows"]:
+            lines.append(f"{res['group']},{r['trial']},{r['update']},{r['selector']},"
+                         f"{r['object']},{r['kind']},{int(r['is_target'])},"
+                         f"{int(r['correct'])},{r['steps']},{r['stopped_by']},"
+                         f"{r['p_target']:.4f},{' '.join(r['actions'])}")
+    write_atomic(out / "decisions.csv", "\n".join(lines) + "\n")
+
+    selectors = list(settings["selectors"])
+    updates = list(settings["belief_updates"])
+    by = {(r["update"], r["selector"]): r for r in summary}
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+    width = 0.8 / (len(updates) + 1)
+    x = np.arange(len(selectors))
+    panels = (("target_accuracy", 0, "accuracy finding the target (%)"),
+              ("non_target_accuracy", 1, "accuracy leaving non-targets (%)"))
+    for key, paper_index, title in panels:
+        ax = axes[paper_index]
+        for u, update in enumerate(updates):
+            ax.bar(x + u * width, [100 * by.get((update, s), {}).get(key, np.nan)
+                                   for s in selectors], width, label=f"tactgp, {update}")
+        ax.bar(x + len(updates) * width,
+               [100 * PAPER.get(s, (np.nan, np.nan))[paper_index] for s in selectors],
+               width, color="grey", label="paper")
+        ax.set_title(title)
+    for u, update in enumerate(updates):
+        axes[2].bar(x + u * width - width / 4,
+                    [by.get((update, s), {}).get("target_steps", np.nan) for s in selectors],
+                    width / 2, label=f"target, {update}")
+        axes[2].bar(x + u * width + width / 4,
+                    [by.get((update, s), {}).get("non_target_steps", np.nan)
+                     for s in selectors], width / 2, label=f"non-targets, {update}",
+                    hatch="//", alpha=0.7)
+    axes[2].set_title("mean decision steps (cf. Fig. 18)")
+    for ax, bars in zip(axes, (len(updates), len(updates), len(updates) - 1)):
+        ax.set_xticks(x + width * bars / 2, selectors)
+        ax.set_ylim(0, 1.35 * ax.get_ylim()[1])
+        ax.legend(fontsize=7, loc="upper center", ncol=2)
+        ax.grid(alpha=0.3, axis="y")
+    fig.tight_layout()
+    fig.savefig(out / "fig18_target_search.png", dpi=120)
+    plt.close(fig)
+    _write_report(settings, results, summary, out)
+    return {"summary": summary}
+
+
+def _pct(x: float) -> str:
+    return "-" if not np.isfinite(x) else f"{100 * x:.1f}%"
+
+
+def _write_report(settings: dict[str, Any], results: list[dict[str, Any]],
+                  summary: list[dict[str, Any]], out: Path) -> None:
+    s3 = settings["e3"]
+    matches = [r["model_matches_e3"] for r in results]
+    updates = list(settings["belief_updates"])
+    lines = [
+        "# E5: active target search (paper §8.2.3 B; Fig. 18)", "",
+        "**Replayed outcomes.** No action is simulated here: every observation replays a "
+        "recorded outcome of the simulated robot (from "
+        f"`{s3['test_set'] if settings['observations'] == 'test_set' else s3['pool']}`), "
+        "each trial its own seeded order, the same for every selector and update. "
+        "**Localisation is not part of this run** (the recordings carry E2's localisation "
+        "error; no object is missed).", "",
+        f"Protocol: {len(results)} groups x {settings['trials']} trials; per trial "
+        f"{settings['n_unknown']} of the 5 learned objects replaced by as many drawn from the "
+        "objects not learned in the group, one target among the remaining learned ones, "
+        "every workspace object examined: target when p(target) > "
+        f"{settings['target_threshold']}, non-target when p(target) < "
+        f"{settings['non_target_threshold']}, else after {settings['max_actions']} actions "
+        "the larger. Models: ATOL's training data after "
+        f"{s3['budget']} samples (first repetition; equal to E3's saved run in "
+        f"{sum(m is True for m in matches)} groups, unchecked in "
+        f"{sum(m is None for m in matches)}, different in {sum(m is False for m in matches)}),"
+        " relabelled target / non-target, one binary OneVsAllGPC per property "
+        "(hyperparameters by marginal likelihood).",
+        "Belief updates: `corrected` = p(z | o) proportional to p(o | z) / p_train(o) (the "
+        "spec's default), `paper` = p(o | z) directly. With the correction, an object unlike "
+        "anything learned (binary outputs near 1/2) is pushed towards the minority class, "
+        "the target: compare the unknown objects' columns.", "",
+        e4.timing_line(settings), "",
+        "## Beside the paper", "",
+        "| selector | update | finding the target (paper) | leaving non-targets (paper) | "
+        "known non-targets | unknown objects | steps: target | steps: non-targets | "
+        "steps: unknown |", "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for s in settings["selectors"]:
+        for r in (x for x in summary if x["selector"] == s):
+            p = PAPER.get(s, (float("nan"), float("nan")))
+            lines.append(
+                f"| {s} | {r['update']} | {_pct(r['target_accuracy'])} ({_pct(p[0])}) | "
+                f"{_pct(r['non_target_accuracy'])} ({_pct(p[1])}) | "
+                f"{_pct(r['known_non_target_accuracy'])} | {_pct(r['unknown_accuracy'])} | "
+                f"{r['target_steps']:.2f} | {r['non_target_steps']:.2f} | "
+                f"{r['unknown_steps']:.2f} |")
+    lines.append("")
+    by = {(r["update"], r["selector"]): r for r in summary}
+    for u in updates:
+        base = by.get((u, "random"), {}).get("target_steps")
+        if base:
+            fewer = ", ".join(
+                f"{s} {100 * (1 - by[(u, s)]['target_steps'] / base):+.1f}%"
+                for s in settings["selectors"] if s != "random" and (u, s) in by)
+            lines.append(f"Fewer steps than random to find the target ({u} update): "
+                         f"{fewer} (paper: {PAPER_STEPS_NOTE}).")
+    lines += ["", "Per decision: `decisions.csv`; summary: `summary.csv`; figure: "
+              "`fig18_target_search.png`.", ""]
+    write_atomic(out / "report.md", "\n".join(lines))
+
+
+# --- entry --------------------------------------------------------------------------------
+
+
+def main(argv: Sequence[str] = ()) -> int:
+    """Compose the settings from Hydra overrides and run the stages they name."""
+    settings = e4.make_settings(argv, experiment="e5")
+    if settings["stage"] in ("all", "run"):
+        e4.run_all(settings, runner=run_group)
+    if settings["stage"] in ("all", "report"):
+        for r in report(settings)["summary"]:
+            print(f"  {r['update']:9s} {r['selector']:7s}: target {_pct(r['target_accuracy'])}"
+                  f", non-targets {_pct(r['non_target_accuracy'])} (unknown "
+                  f"{_pct(r['unknown_accuracy'])}), steps {r['target_steps']:.2f} / "
+                  f"{r['non_target_steps']:.2f}")
+        print(f"report: {Path(settings['results_dir']) / 'report.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    # Run as the importable module ``e5`` (scripts/ is on sys.path), so that the worker
+    # processes import its functions instead of unpickling copies of ``__main__``.
+    import e5
+
+    sys.exit(e5.main(sys.argv[1:]))
