@@ -1,0 +1,59 @@
+# @package _global_
+# E2, the test set (experiments.md E2; method.md section 2): every catalogue object x
+# press, slide, lift (one CoM search) x 20 repetitions, each with its own placement,
+# localisation error and sensor-noise seed. Run: python scripts/e2.py [overrides].
+# Format of what it writes: docs/results/e2/README.md. Units: SI (m, rad, N).
+seed: 0                     # the one seed every repetition's seeds derive from
+
+robot:
+  sensor_noise: 0.02        # N, Gaussian, per axis and sample
+
+e2:
+  out_dir: runs/e2          # raw shards (large, git-ignored)
+  results_dir: docs/results/e2   # features table, report, figures (small, committed)
+  objects: null             # null: the whole catalogue; or a list of names
+  actions: [press, slide, lift]
+  repetitions: 20
+  workers: 2                # joblib processes
+  stage: all                # all | record | table | report
+  # Where each repetition puts the object (its true pose): uniform within these ranges
+  # around the centre. A near-centre spot of the table the UR10 reaches comfortably.
+  placement:
+    centre: [0.32, 0.50]    # m, world XY
+    yaw: 1.5707963267948966 # rad: the length along world +Y
+    position_range: 0.02    # m, +- per axis
+    yaw_range: 0.17453292519943295  # rad, +- 10 degrees
+  # The pose handed to the actions: the true pose plus a localisation error in the
+  # object's frame (Gaussian, truncated). Sizes and why: docs/results/e2/README.md
+  # ("Variation"): the press was measured to break (S x 0.5 or x 5-50) at 0.5-1 degree of
+  # yaw error and at 1-2 mm across the width; an error along the length is harmless to
+  # press and slide and shifts the CoM search's frame.
+  localisation_error:
+    along_std: 0.002        # m, along the length
+    along_max: 0.004        # m
+    across_std: 0.0005      # m, across the width
+    across_max: 0.001       # m
+    yaw_std: 0.004363323129985824   # rad, 0.25 degree
+    yaw_max: 0.008726646259971648   # rad, 0.5 degree
+  com:
+    rule: force_difference  # force_difference | paper
+    gamma: 1.0              # recorded with the torque condition off; gamma = 0.9 is
+                            # recovered from the record (README.md, "CoM")
+    report_gamma: 0.9       # the paper's gamma, applied to the recorded searches
+    tol: 0.0005             # m
+    max_lifts: 20
+    reuse_grip: true
+  report:
+    folds: 5                # stratified k-fold over the repetitions
+    top_pairs: 10
+    # OneVsAllGPC's lengthscale grid (l / sqrt(d), standardised features), picked per
+    # class by marginal likelihood. Its default (0.35 .. 2.8) cannot resolve objects whose
+    # 1-D features (S, eta) differ by a few % of the spread over all 20; the smaller
+    # entries let it. null: the classifier's default.
+    lengthscale_factors: [0.02, 0.05, 0.1, 0.2, 0.35, 0.7, 1.4, 2.8]
+  # e2.stage=rules: both CoM direction rules on the true pose, across the catalogue's
+  # range of CoM offsets (mm): 0, -15, +15, +20, -25, +30, -30, +35, -30, +40.
+  rules:
+    objects: [foam_block, rubber_mat, wood_block_ribbed, glass_ribbed, foam_brick_weighted,
+              sponge_bar, plastic_case, rubber_grip_bar, metal_bar, wood_bar_weighted]
+    seeds: 2

@@ -1,0 +1,125 @@
+model:
+  regression:
+    _target_: tactgp.models.ExactGPR
+    _partial_: true
+    hyperparameters: mle
+  classification:
+    _target_: tactgp.models.OneVsAllGPC
+    _partial_: true
+acquisition:
+  probe:
+    _target_: tactgp.acquisition.MaxPosteriorVariance
+    _partial_: true
+  learning:
+    _target_: tactgp.acquisition.PairEntropy
+    _partial_: true
+    epsilon: 0.1
+    seed: 0
+  action:
+    _target_: tactgp.acquisition.CMUM
+    _partial_: true
+seed: 0
+workspace:
+  size:
+  - 0.64
+  - 1.0
+  - 0.1
+  step_xy: 0.04
+  z_levels:
+  - 0.015
+  - 0.03
+  - 0.045
+  - 0.06
+scene:
+  file: null
+  n_objects: 5
+  seed: 0
+  min_gap: 0.02
+  allow_touching: false
+robot:
+  sensor_noise: 0.02
+  seed: 0
+explore:
+  probe_mode: geometric
+  directions:
+  - X+
+  - Y-
+  - X-
+  - Y+
+  budget_x: 60
+  budget_y: 40
+  initial_grid_x:
+  - 3
+  - 2
+  initial_grid_y:
+  - 2
+  - 2
+  tau: 0.0
+  reference:
+    lengthscale: 0.05
+    outputscale: 0.026
+    noise: 9.0e-06
+localisation:
+  bandwidth: 0.12
+  min_cluster_size: 5
+run:
+  dir: runs/explore/2026-12-14_21-19-39
+  name: explore
+  rerun: true
+e2:
+  out_dir: runs/e2
+  results_dir: docs/results/e2
+  objects: null
+  actions:
+  - press
+  - slide
+  - lift
+  repetitions: 20
+  workers: 2
+  stage: table
+  placement:
+    centre:
+    - 0.32
+    - 0.5
+    yaw: 1.5707963267948966
+    position_range: 0.02
+    yaw_range: 0.17453292519943295
+  localisation_error:
+    along_std: 0.002
+    along_max: 0.004
+    across_std: 0.0005
+    across_max: 0.001
+    yaw_std: 0.004363323129985824
+    yaw_max: 0.008726646259971648
+  com:
+    rule: force_difference
+    gamma: 1.0
+    report_gamma: 0.9
+    tol: 0.0005
+    max_lifts: 20
+    reuse_grip: true
+  report:
+    folds: 5
+    top_pairs: 10
+    lengthscale_factors:
+    - 0.02
+    - 0.05
+    - 0.1
+    - 0.2
+    - 0.35
+    - 0.7
+    - 1.4
+    - 2.8
+  rules:
+    objects:
+    - foam_block
+    - rubber_mat
+    - wood_block_ribbed
+    - glass_ribbed
+    - foam_brick_weighted
+    - sponge_bar
+    - plastic_case
+    - rubber_grip_bar
+    - metal_bar
+    - wood_bar_weighted
+    seeds: 2

@@ -1,0 +1,261 @@
+"""Property perception on the robot: the three exploratory actions of Kaboli et al.
+(Autonomous Robots 2018, §5.1; method.md section 2) turned into features.
+
+Each procedure takes a :class:`~tactgp.robot.robot.TactileRobot` and the object's pose as
+localisation gives it (:class:`~tactgp.robot.signals.ObjectEstimate`), runs the action(s)
+and returns the feature together with the raw signals it came from:
+
+- :func:`measure_stiffness`: one press, S = the mean force change over the fingers in
+  contact (:func:`tactgp.perception.stiffness.stiffness_feature`);
+- :func:`measure_texture`: one slide, the paper's 15-number descriptor and/or the
+  extended 21-number one (:func:`tactgp.perception.texture.slide_texture`);
+- :func:`measure_com`: the binary search for the centre of mass along the length
+  (:func:`tactgp.perception.com.com_search`), one lift per step, and eta = l_s / l_l.
+
+The CoM search's first interval is the estimated length minus, at each end, the margin
+that keeps B and C on the object (B and C sit ``BC_HALF_SPACING`` = 25 mm either side of
+A, their domes reach ``DOME_RADIUS`` = 10 mm further: :data:`LIFT_MARGIN` = 35 mm); the
+first lift is at the estimated centre. The lift's re-grasp loop starts each try at a
+grip force and adds an increment until the object holds; within one search the grip that
+held is where the next lift starts (:attr:`LiftOptions.grip_force`), so the search does
+not relearn the grip at every step (a heavy, low-friction bar needs up to 11 tries from
+0.5 N).
+
+Direction rule, checked on the UR10 robot (final actions of commit 95e237c; numbers in
+``docs/results/e2/report.md`` and ``com_rules.md``): over the E2 test set's recorded lifts
+the B - C lifting-force difference ("force_difference", the default) kept the half that
+holds the true CoM at 92 % of the 1869 lifts more than 2 mm from it, the paper's rho_AB vs
+rho_AC ("paper") at 74 %. Searching from the true pose (com_rules.md), 9 of 10
+"force_difference" searches ended within 5 mm (median 0.8 mm), 4 of 10 "paper" ones
+(median 10.5 mm). The torque condition rho_BC >= gamma is kept as
+the paper states it (``gamma``; 1.0 switches it off, since a Pearson coefficient reaches 1
+only for perfectly proportional series): in simulation rho_BC reaches 0.9 at lifts 10-30
+mm from the CoM (B and C loading together as the object leaves the table), so with
+gamma = 0.9 searches stop early and their error grows (E2 records with gamma = 1 and
+applies 0.9 afterwards).
+
+Units: SI (metres, newtons, seconds).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Literal
+
+import numpy as np
+
+from tactgp.errors import InvalidInputError
+from tactgp.perception.com import DEFAULT_GAMMA, DEFAULT_TOL, ComSearchResult, com_search, eta
+from tactgp.perception.stiffness import press_force_changes
+from tactgp.perception.texture import slide_texture
+from tactgp.robot import gripper as gr
+from tactgp.robot.actions import LiftOptions, PressOptions, SlideOptions
+from tactgp.robot.robot import TactileRobot
+from tactgp.robot.signals import ActionSignals, ObjectEstimate
+
+#: Kept free at each end of the length in the CoM search (m): B/C's spacing from A plus
+#: the dome radius, the same bound :func:`tactgp.robot.actions.lift` enforces.
+LIFT_MARGIN = gr.BC_HALF_SPACING + gr.DOME_RADIUS
+#: Names of the direction rules of :func:`tactgp.perception.com.com_search`.
+COM_RULES = ("force_difference", "paper")
+#: Texture descriptors :func:`measure_texture` can return.
+TEXTURE_DESCRIPTORS = ("paper", "extended", "both")
+
+
+@dataclass
+class StiffnessMeasurement:
+    """One press and its stiffness feature.
+
+    Attributes:
+        stiffness: S, the mean Delta f_r over the fingers in contact (N).
+        force_changes: Delta f_r per finger in contact (N).
+        signals: the press's raw signals.
+    """
+
+    stiffness: float
+    force_changes: dict[str, float]
+    signals: ActionSignals
+
+
+@dataclass
+class TextureMeasurement:
+    """One slide and its texture descriptor(s).
+
+    Attributes:
+        paper: `15` the paper's descriptor, or None if not asked for.
+        extended: `21` the extended descriptor, or None if not asked for.
+        signals: the slide's raw signals.
+    """
+
+    paper: np.ndarray | None
+    extended: np.ndarray | None
+    signals: ActionSignals
+
+
+@dataclass
+class ComMeasurement:
+    """A CoM search and its feature.
+
+    Attributes:
+        eta: l_s / l_l of the estimate along the estimated length, in (0, 1].
+        estimate: the CoM along the length from the estimated centre, positive along the
+            estimate's yaw direction (m): the last lifting position.
+        length: the estimated length the search ran over (m).
+        positions: the lifting positions in order (m).
+        stopped_by: "torque", "step" or "max_lifts" (see :class:`ComSearchResult`).
+        rule: the direction rule used.
+        search: the full :class:`ComSearchResult` (per-lift correlations, decisions).
+        signals: one :class:`ActionSignals` per lift, in order.
+        grip_forces: the grip that held at each lift (N per fingertip).
+        tries: grasps each lift needed.
+    """
+
+    eta: float
+    estimate: float
+    length: float
+    positions: list[float]
+    stopped_by: str
+    rule: str
+    search: ComSearchResult
+    signals: list[ActionSignals] = field(default_factory=list)
+    grip_forces: list[float] = field(default_factory=list)
+    tries: list[int] = field(default_factory=list)
+
+
+def measure_stiffness(
+    robot: TactileRobot, estimate: ObjectEstimate, options: PressOptions | None = None
+) -> StiffnessMeasurement:
+    """Press the object once and compute S (§5.1.1).
+
+    Args:
+        robot: the robot, its scene holding the object.
+        estimate: the object's estimated pose and size.
+        options: press settings (N_eps, contact threshold, windows).
+
+    Returns:
+        S, the per-finger force changes and the raw signals.
+
+    Raises:
+        RobotError: if the press cannot be made (object not met, too wide).
+        InvalidInputError: if no finger was in contact before pressing.
+    """
+    signals = robot.press(estimate, options)
+    changes = press_force_changes(signals)
+    return StiffnessMeasurement(float(np.mean(list(changes.values()))), changes, signals)
+
+
+def measure_texture(
+    robot: TactileRobot,
+    estimate: ObjectEstimate,
+    descriptor: Literal["paper", "extended", "both"] = "both",
+    options: SlideOptions | None = None,
+) -> TextureMeasurement:
+    """Slide the fingertips along the object once and compute its texture descriptor(s)
+    (§5.1.2).
+
+    Args:
+        robot: the robot, its scene holding the object.
+        estimate: the object's estimated pose and size.
+        descriptor: "paper" (15 numbers), "extended" (21: the paper's plus friction ratio
+            and dominant spatial frequency per finger) or "both".
+        options: slide settings (distance, speed).
+
+    Returns:
+        The descriptor(s) asked for and the raw signals.
+
+    Raises:
+        InvalidInputError: for an unknown descriptor.
+        RobotError: if the slide cannot be made.
+    """
+    if descriptor not in TEXTURE_DESCRIPTORS:
+        raise InvalidInputError(
+            f"descriptor must be one of {TEXTURE_DESCRIPTORS}, got {descriptor!r}"
+        )
+    signals = robot.slide(estimate, options)
+    paper = slide_texture(signals, "paper") if descriptor in ("paper", "both") else None
+    extended = slide_texture(signals, "extended") if descriptor in ("extended", "both") else None
+    return TextureMeasurement(paper, extended, signals)
+
+
+def measure_com(
+    robot: TactileRobot,
+    estimate: ObjectEstimate,
+    rule: Literal["force_difference", "paper"] = "force_difference",
+    gamma: float = DEFAULT_GAMMA,
+    tol: float = DEFAULT_TOL,
+    max_lifts: int = 20,
+    options: LiftOptions | None = None,
+    reuse_grip: bool = True,
+) -> ComMeasurement:
+    """Find the centre of mass along the length by a binary search of lifts (§5.1.3).
+
+    Args:
+        robot: the robot, its scene holding the object.
+        estimate: the object's estimated pose and size; positions are along its yaw
+            direction from its centre, over its length ``estimate.size[0]``.
+        rule: the direction rule, "force_difference" (f_L,B - f_L,C in the hold) or
+            "paper" (rho_AB vs rho_AC).
+        gamma: torque-condition threshold on rho_BC (the paper's 0.9; 1.0: off).
+        tol: stop when two successive lifting positions are closer than this (m).
+        max_lifts: the most lifts of one search.
+        options: lift settings; their ``grip_force`` is the first lift's starting grip.
+        reuse_grip: start every later lift at the grip that held the previous one.
+
+    Returns:
+        eta, the estimate, the positions and every lift's signals.
+
+    Raises:
+        InvalidInputError: for an unknown rule or a bad argument.
+        RobotError: if a lift fails (the object slipped in all tries) or the estimated
+            length leaves no room for B and C.
+    """
+    if rule not in COM_RULES:
+        raise InvalidInputError(f"rule must be one of {COM_RULES}, got {rule!r}")
+    length = float(np.asarray(estimate.size, dtype=float)[0])
+    if not length > 2 * LIFT_MARGIN:
+        raise InvalidInputError(
+            f"an estimated length of {length * 1e3:.1f} mm leaves no lifting positions: it "
+            f"must exceed twice the {LIFT_MARGIN * 1e3:.0f} mm margin"
+        )
+    opts = options if options is not None else LiftOptions()
+    signals: list[ActionSignals] = []
+    grips: list[float] = []
+    tries: list[int] = []
+
+    def lift(position: float) -> ActionSignals:
+        start = grips[-1] if (reuse_grip and grips) else opts.grip_force
+        s = robot.lift(estimate, position, replace(opts, grip_force=start))
+        signals.append(s)
+        grips.append(float(s.events["grip_force"]))
+        tries.append(int(s.events["tries"]))
+        return s
+
+    # Rounding can put the interval's end a hair beyond the lift's own bound.
+    result = com_search(
+        lift, length, LIFT_MARGIN + 1e-9, gamma=gamma, tol=tol, rule=rule, max_lifts=max_lifts
+    )
+    return ComMeasurement(
+        eta=eta(result.estimate, length),
+        estimate=result.estimate,
+        length=length,
+        positions=list(result.positions),
+        stopped_by=result.stopped_by,
+        rule=rule,
+        search=result,
+        signals=signals,
+        grip_forces=grips,
+        tries=tries,
+    )
+
+
+__all__ = [
+    "COM_RULES",
+    "LIFT_MARGIN",
+    "TEXTURE_DESCRIPTORS",
+    "ComMeasurement",
+    "StiffnessMeasurement",
+    "TextureMeasurement",
+    "measure_com",
+    "measure_stiffness",
+    "measure_texture",
+]

@@ -1,0 +1,162 @@
+"""scripts/e2.py: seeding, variation, the search truncation, and a tiny end-to-end run
+(record -> resumable rerun -> features table -> report) on the real robot."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from omegaconf import OmegaConf
+
+from tactgp.config import compose_config
+from tactgp.perception.stiffness import stiffness_feature
+from tactgp.perception.texture import slide_texture
+
+_PATH = Path(__file__).resolve().parents[2] / "scripts" / "e2.py"
+
+
+@pytest.fixture(scope="module")
+def e2():
+    spec = importlib.util.spec_from_file_location("e2_script", _PATH)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["e2_script"] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def _overrides(tmp_path: Path, objects: str, actions: str, reps: int = 2) -> list[str]:
+    return [f"e2.out_dir={tmp_path / 'runs'}", f"e2.results_dir={tmp_path / 'results'}",
+            f"e2.objects={objects}", f"e2.actions={actions}", f"e2.repetitions={reps}",
+            "e2.workers=1", "e2.report.folds=2"]
+
+
+def test_repetition_seeds_are_deterministic_and_distinct(e2) -> None:
+    a = e2.repetition_seeds(0, 3, "press", 5)
+    b = e2.repetition_seeds(0, 3, "press", 5)
+    assert a[1] == b[1] and a[0].random() == b[0].random()
+    seeds = {e2.repetition_seeds(0, o, act, r)[1]
+             for o in range(20) for act in e2.ACTIONS for r in range(20)}
+    assert len(seeds) == 20 * 3 * 20
+
+
+def test_variation_stays_within_the_configured_bounds(e2) -> None:
+    cfg = compose_config(["+experiment=e2"]).e2
+    rng = np.random.default_rng(0)
+    draws = [e2.draw_variation(cfg, rng) for _ in range(500)]
+    along = np.array([d["along_error"] for d in draws])
+    across = np.array([d["across_error"] for d in draws])
+    yaw_err = np.array([d["yaw_error"] for d in draws])
+    pos = np.array([d["position"] for d in draws])
+    le, pl = cfg.localisation_error, cfg.placement
+    assert np.abs(along).max() <= le.along_max and np.abs(across).max() <= le.across_max
+    assert np.abs(yaw_err).max() <= le.yaw_max
+    assert abs(along.std() - le.along_std) < 0.25 * le.along_std
+    assert np.abs(pos - np.asarray(pl.centre)).max() <= pl.position_range
+    # the world-frame error is the object-frame one rotated by the true yaw
+    for d in draws[:5]:
+        axis = np.array([np.cos(d["yaw"]), np.sin(d["yaw"])])
+        assert abs(d["centre_error"] @ axis - d["along_error"]) < 1e-12
+
+
+def test_truncate_search_applies_gamma_afterwards(e2) -> None:
+    positions = [0.0, 0.02, 0.01, 0.015]
+    assert e2.truncate_search(positions, [0.1, 0.95, 0.3, 0.99], 0.9) == (2, "torque")
+    assert e2.truncate_search(positions, [0.1, 0.5, 0.3, 0.2], 0.9) == (4, "")
+
+
+def test_failed_repetition_is_recorded_as_nan(e2, tmp_path: Path) -> None:
+    cfg = compose_config(["+experiment=e2"])
+    info = {"true_centre": np.zeros(3), "true_yaw": 0.0, "est_centre": np.zeros(3),
+            "est_yaw": 0.0, "noise_seed": 1, "error": "RobotError: slipped", "wall_s": 1.0,
+            "sim_s": 2.0}
+    path = tmp_path / "x__lift.npz"
+    e2.write_shard(path, "x", 0, "lift", [{"features": {}, "signals": [], "info": info}], cfg)
+    shard = e2.read_shard(path)
+    assert shard["failed"].tolist() == [True] and np.isnan(shard["f_eta"][0])
+    assert shard["f_stopped_by"][0] == "failed" and shard["f_positions"].shape == (1, 20)
+    assert shard["meta"]["errors"] == ["RobotError: slipped"]
+
+
+def test_e2_end_to_end_press_and_slide(e2, tmp_path: Path, capsys) -> None:
+    """Two objects x press, slide x 2 repetitions: shards, resumable rerun, table, report."""
+    ov = _overrides(tmp_path, "[foam_block,glass_block]", "[press,slide]")
+    assert e2.main(ov) == 0
+    runs, results = tmp_path / "runs", tmp_path / "results"
+    assert sorted(p.name for p in runs.iterdir()) == [
+        "foam_block__press.npz", "foam_block__slide.npz",
+        "glass_block__press.npz", "glass_block__slide.npz"]
+    capsys.readouterr()
+    e2.main([*ov, "e2.stage=record"])
+    assert "4 complete, 0 to record" in capsys.readouterr().out
+
+    shard = e2.read_shard(runs / "glass_block__press.npz")
+    assert shard["meta"]["label"] == 16 and shard["forces"].dtype == np.float32
+    for seg in range(2):
+        s = e2.shard_signals(shard, seg)
+        assert s.kind == "press"
+        np.testing.assert_allclose(stiffness_feature(s), shard["f_stiffness"][seg], rtol=1e-3)
+    slide = e2.read_shard(runs / "foam_block__slide.npz")
+    np.testing.assert_allclose(slide_texture(e2.shard_signals(slide, 1), "paper"),
+                               slide["f_texture_paper"][1], rtol=1e-2, atol=1e-4)
+
+    with np.load(results / "features.npz") as z:
+        assert z["texture_extended"].shape == (4, 21) and z["object"].tolist()[0] == "foam_block"
+        assert np.all(np.isnan(z["eta"]))
+    rows = (results / "features.csv").read_text().splitlines()
+    assert len(rows) == 5
+    for name in ("report.md", "accuracy.csv", "feature_distributions.png",
+                 "confusion_stiffness.png", "confused_pairs_texture_paper.csv", "config.yaml"):
+        assert (results / name).is_file(), name
+    assert "stiffness S (press)" in (results / "report.md").read_text()
+    cfg = OmegaConf.load(results / "config.yaml")
+    assert cfg.e2.repetitions == 2
+
+
+def test_changed_config_re_records(e2, tmp_path: Path, capsys) -> None:
+    ov = _overrides(tmp_path, "[plastic_box]", "[press]", reps=1)
+    e2.main([*ov, "e2.stage=record"])
+    capsys.readouterr()
+    e2.main([*ov, "e2.stage=record", "e2.localisation_error.along_std=0.001"])
+    assert "0 complete, 1 to record" in capsys.readouterr().out
+    meta = e2.read_shard(tmp_path / "runs" / "plastic_box__press.npz")["meta"]
+    assert meta["config"]["localisation_error"]["along_std"] == 0.001
+    assert json.dumps(meta)
+
+
+@pytest.mark.slow
+def test_e2_end_to_end_lift(e2, tmp_path: Path) -> None:
+    """Two objects x one CoM search x 2 repetitions, through the report."""
+    ov = _overrides(tmp_path, "[foam_block,sponge_bar]", "[lift]")
+    e2.main(ov)
+    with np.load(tmp_path / "results" / "features.npz") as z:
+        ok = ~z["lift_failed"]
+        assert ok.sum() >= 3
+        err = np.abs(z["com_estimate"] - z["true_com_in_estimate"])[ok]
+        assert np.all(err < 0.005)
+        assert np.all(z["n_lifts_gamma"][ok] <= z["n_lifts"][ok])
+
+
+def test_more_repetitions_extend_a_shard(e2, tmp_path: Path, capsys) -> None:
+    """Asking for more repetitions keeps the recorded ones and records only the rest;
+    a repetition is the same whether recorded first or later (its own seeds)."""
+    ov = _overrides(tmp_path, "[plastic_box]", "[press]", reps=1)
+    e2.main([*ov, "e2.stage=record"])
+    first = e2.read_shard(tmp_path / "runs" / "plastic_box__press.npz")
+    capsys.readouterr()
+    e2.main([*ov, "e2.stage=record", "e2.repetitions=2"])
+    assert "1 new reps (kept 1)" in capsys.readouterr().out
+    both = e2.read_shard(tmp_path / "runs" / "plastic_box__press.npz")
+    assert both["meta"]["repetitions"] == 2
+    n = first["seg_offsets"][1]
+    np.testing.assert_array_equal(both["forces"][..., :n], first["forces"])
+    assert both["f_stiffness"][0] == first["f_stiffness"][0]
+    other = tmp_path / "other"
+    e2.main([f"e2.out_dir={other}", f"e2.results_dir={tmp_path / 'r2'}",
+             "e2.objects=[plastic_box]", "e2.actions=[press]", "e2.repetitions=2",
+             "e2.workers=1", "e2.stage=record"])
+    again = e2.read_shard(other / "plastic_box__press.npz")
+    np.testing.assert_array_equal(again["f_stiffness"], both["f_stiffness"])
