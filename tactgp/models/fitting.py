@@ -71,6 +71,16 @@ def fit_mle(
         )
     except ModelFittingError as exc:
         model.load_state_dict(start)
+        if isinstance(mll, ExactMarginalLogLikelihood) and _accept_abnormal_fit(mll, model):
+            warnings.warn(
+                f"marginal-likelihood fit of {type(model).__name__} ended abnormally in "
+                "every attempt; kept the last attempt, whose marginal likelihood beats "
+                "the starting hyperparameters'",
+                RuntimeWarning,
+                stacklevel=2,
+            )
+            return model.eval()
+        model.load_state_dict(start)
         warnings.warn(
             f"marginal-likelihood fit of {type(model).__name__} failed ({exc}); "
             "keeping the starting hyperparameters",
@@ -78,6 +88,24 @@ def fit_mle(
             stacklevel=2,
         )
     return model.eval()
+
+
+def _exact_mll_value(mll: ExactMarginalLogLikelihood, model: torch.nn.Module) -> float:
+    model.train()
+    with torch.no_grad():
+        out = model(*model.train_inputs)
+        return float(mll(out, model.train_targets).sum())
+
+
+def _accept_abnormal_fit(mll: ExactMarginalLogLikelihood, model: torch.nn.Module) -> bool:
+    """One more fit that tolerates optimisation warnings; True if it beat the start."""
+    before = _exact_mll_value(mll, model)
+    try:
+        fit_gpytorch_mll(mll, max_attempts=1, warning_handler=lambda w: True)
+    except ModelFittingError:
+        return False
+    after = _exact_mll_value(mll, model)
+    return math.isfinite(after) and after > before
 
 
 def kfold_indices(

@@ -116,3 +116,18 @@ def test_fit_mle_raises_the_marginal_likelihood():
 def test_fit_mle_rejects_other_models():
     with pytest.raises(InvalidInputError, match="Linear"):
         fit_mle(torch.nn.Linear(2, 1))
+
+
+def test_fit_keeps_an_abnormally_ended_fit_that_beats_the_start():
+    # inducing points on every training point, on one thread: L-BFGS-B's line search
+    # ends ABNORMAL in every BoTorch attempt, yet the optimum it reached is good
+    from tactgp.models import SGPR
+
+    g = torch.linspace(0, 1, 6, dtype=torch.float64)
+    X = torch.cartesian_prod(g, torch.linspace(0, 1, 5, dtype=torch.float64))
+    y = 0.3 + 0.2 * torch.sin(3 * X[:, 0]) * torch.cos(2 * X[:, 1])
+    with pytest.warns(RuntimeWarning, match="ended abnormally"):
+        model = SGPR(X, y, num_inducing=30)
+    Xt = X[:-1] + 0.05
+    truth = 0.3 + 0.2 * torch.sin(3 * Xt[:, 0]) * torch.cos(2 * Xt[:, 1])
+    assert float((model.posterior(Xt).mean.reshape(-1) - truth).abs().max()) < 1e-3
