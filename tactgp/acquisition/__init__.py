@@ -15,7 +15,7 @@ from tactgp.acquisition.action import (
     expected_posterior_entropy,
     update_belief,
 )
-from tactgp.acquisition.base import DiscreteAcquisitionFunction, select_discrete
+from tactgp.acquisition.base import DiscreteAcquisitionFunction, TableAcquisition, select_discrete
 from tactgp.acquisition.learning import (
     LearningState,
     PairEntropy,
@@ -45,6 +45,7 @@ __all__ = [
     "RandomProbe",
     "RecognitionState",
     "RoundRobinPair",
+    "TableAcquisition",
     "UniformRaster",
     "confusion_matrices",
     "expected_confusion",

@@ -39,10 +39,8 @@ from torch import Tensor
 from tactgp._validation import as_tensor, check_finite, check_ndim
 from tactgp.acquisition.base import (
     DTYPE,
-    DiscreteAcquisitionFunction,
+    TableAcquisition,
     check_count,
-    check_index_rows,
-    discrete_t_batch_mode,
     seeded_generator,
 )
 from tactgp.acquisition.learning import (
@@ -310,32 +308,16 @@ class RecognitionState:
         return torch.arange(self.n_properties, dtype=DTYPE).unsqueeze(-1)
 
 
-class _ActionAcquisition(DiscreteAcquisitionFunction):
-    """Actions ``(k,)`` as rows; ``forward`` looks up the `K` buffer ``action_values``."""
+class _ActionAcquisition(TableAcquisition):
+    """Actions ``(k,)`` as rows, valued by the `K` buffer ``table``."""
 
-    action_values: Tensor
+    state_type = RecognitionState
+    index_names = ("action",)
 
-    def __init__(self, state: RecognitionState) -> None:
-        super().__init__(model=None)
-        if not isinstance(state, RecognitionState):
-            raise InvalidInputError(
-                f"state must be a RecognitionState, got {type(state).__name__}"
-            )
-        self.state = state.check()
-        self.register_buffer("choices", state.choices())
-
-    @discrete_t_batch_mode
-    def forward(self, X: Tensor) -> Tensor:
-        """Value of each action.
-
-        Args:
-            X: `b x 1 x 1` property indices.
-
-        Returns:
-            `b` values.
-        """
-        rows = check_index_rows(X.reshape(-1, 1), (self.state.n_properties,), ("action",))
-        return self.action_values[rows[:, 0]]
+    @property
+    def action_values(self) -> Tensor:
+        """`K` the value of each action."""
+        return self.table
 
 
 def expected_confusion(belief: Tensor, confusion: Tensor) -> Tensor:
@@ -380,7 +362,7 @@ class CMUM(_ActionAcquisition):
             "expected_confusion", expected_confusion(state.belief, state.confusion)
         )
         self.register_buffer("beta", 1.0 / (1.0 + state.action_counts))
-        self.register_buffer("action_values", -self.expected_confusion.pow(self.beta))
+        self.register_buffer("table", -self.expected_confusion.pow(self.beta))
 
 
 def expected_posterior_entropy(state: RecognitionState) -> Tensor:
@@ -428,7 +410,7 @@ class ExpectedEntropyReduction(_ActionAcquisition):
     def __init__(self, state: RecognitionState) -> None:
         super().__init__(state)
         self.register_buffer("expected_entropy", expected_posterior_entropy(state))
-        self.register_buffer("action_values", -self.expected_entropy)
+        self.register_buffer("table", -self.expected_entropy)
 
 
 class RandomAction(_ActionAcquisition):
@@ -447,5 +429,5 @@ class RandomAction(_ActionAcquisition):
         counts = [int(c) for c in state.action_counts.tolist()]
         gen = seeded_generator(seed, state.step, *counts)
         self.register_buffer(
-            "action_values", torch.rand(state.n_properties, generator=gen, dtype=DTYPE)
+            "table", torch.rand(state.n_properties, generator=gen, dtype=DTYPE)
         )

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from functools import wraps
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
@@ -254,3 +254,43 @@ def check_count(value: object, name: str, lo: int) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lo:
         raise InvalidInputError(f"{name} must be an integer >= {lo}, got {value!r}")
     return int(value)
+
+
+class TableAcquisition(DiscreteAcquisitionFunction):
+    """Choices that are integer index rows into a table of values computed from a state.
+
+    Object/property pairs ``(i, k)`` and actions ``(k,)`` are such choices: a subclass
+    computes its values once in ``__init__`` into the buffer ``table`` (one axis per
+    column of a row), and ``forward`` looks the rows up.
+
+    Attributes:
+        state_type: the state class the subclass reads (checked in ``__init__``).
+        index_names: the name of each column of a row, for error messages.
+    """
+
+    state_type: ClassVar[type]
+    index_names: ClassVar[tuple[str, ...]]
+    table: Tensor
+
+    def __init__(self, state: Any) -> None:
+        super().__init__(model=None)
+        if not isinstance(state, self.state_type):
+            raise InvalidInputError(
+                f"state must be a {self.state_type.__name__}, got {type(state).__name__}"
+            )
+        self.state = state.check()
+        self.register_buffer("choices", state.choices())
+
+    @discrete_t_batch_mode
+    def forward(self, X: Tensor) -> Tensor:
+        """Value of each row.
+
+        Args:
+            X: `b x 1 x c` index rows, c = ``len(index_names)``.
+
+        Returns:
+            `b` values.
+        """
+        rows = check_index_rows(X.reshape(-1, len(self.index_names)), tuple(self.table.shape),
+                                self.index_names)
+        return self.table[tuple(rows.T)]

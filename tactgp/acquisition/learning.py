@@ -42,10 +42,8 @@ from torch import Tensor
 from tactgp._validation import as_tensor, check_finite, check_in_range, check_ndim
 from tactgp.acquisition.base import (
     DTYPE,
-    DiscreteAcquisitionFunction,
+    TableAcquisition,
     check_count,
-    check_index_rows,
-    discrete_t_batch_mode,
     seeded_generator,
 )
 from tactgp.errors import InvalidInputError
@@ -240,35 +238,16 @@ def pair_entropy(state: LearningState) -> Tensor:
     return out
 
 
-class _PairAcquisition(DiscreteAcquisitionFunction):
-    """Pairs ``(i, k)`` as rows; ``forward`` looks up the `N x K` buffer ``pair_values``."""
+class _PairAcquisition(TableAcquisition):
+    """Pairs ``(i, k)`` as rows, valued by the `N x K` buffer ``table``."""
 
-    pair_values: Tensor
+    state_type = LearningState
+    index_names = ("object index", "property index")
 
-    def __init__(self, state: LearningState) -> None:
-        super().__init__(model=None)
-        if not isinstance(state, LearningState):
-            raise InvalidInputError(
-                f"state must be a LearningState, got {type(state).__name__}"
-            )
-        self.state = state.check()
-        self.register_buffer("choices", state.choices())
-
-    @discrete_t_batch_mode
-    def forward(self, X: Tensor) -> Tensor:
-        """Value of each pair.
-
-        Args:
-            X: `b x 1 x 2` rows ``(object index, property index)``.
-
-        Returns:
-            `b` values.
-        """
-        rows = check_index_rows(
-            X.reshape(-1, 2), (self.state.n_objects, self.state.n_properties),
-            ("object index", "property index"),
-        )
-        return self.pair_values[rows[:, 0], rows[:, 1]]
+    @property
+    def pair_values(self) -> Tensor:
+        """`N x K` the value of each pair."""
+        return self.table
 
 
 class PairEntropy(_PairAcquisition):
@@ -297,7 +276,7 @@ class PairEntropy(_PairAcquisition):
         uniform = torch.rand(state.n_objects, state.n_properties, generator=gen, dtype=DTYPE)
         self.exploring = bool(draw < epsilon)
         self.register_buffer("pair_entropy", pair_entropy(state))
-        self.register_buffer("pair_values", uniform if self.exploring else self.pair_entropy)
+        self.register_buffer("table", uniform if self.exploring else self.pair_entropy)
 
 
 class RandomPair(_PairAcquisition):
@@ -318,7 +297,7 @@ class RandomPair(_PairAcquisition):
         super().__init__(state)
         gen = seeded_generator(seed, state.step)
         self.register_buffer(
-            "pair_values",
+            "table",
             torch.rand(state.n_objects, state.n_properties, generator=gen, dtype=DTYPE),
         )
 
@@ -392,4 +371,4 @@ class RoundRobinPair(_PairAcquisition):
         place_of_property[torch.tensor(order)] = torch.arange(k, dtype=DTYPE)
         place = torch.arange(n, dtype=DTYPE).unsqueeze(-1) * k + place_of_property  # N x K
         self.property_order = order
-        self.register_buffer("pair_values", -torch.remainder(place - state.step, n * k))
+        self.register_buffer("table", -torch.remainder(place - state.step, n * k))
