@@ -326,6 +326,14 @@ def write_atomic(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
+def write_table_csv(path: Path, rows: Sequence[Mapping[str, Any]]) -> None:
+    """Write dict rows as CSV (columns of the first row; floats to 4 decimals), atomically."""
+    keys = list(rows[0]) if rows else []
+    body = [",".join(f"{r[k]:.4f}" if isinstance(r[k], float) else str(r[k]) for k in keys)
+            for r in rows]
+    write_atomic(path, "\n".join([",".join(keys), *body]) + "\n")
+
+
 #: Settings that do not change a run's results (how and where it runs).
 _RUN_ONLY_KEYS = ("workers", "stage", "results_dir", "out_dir")
 

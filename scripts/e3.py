@@ -60,6 +60,7 @@ from _pool import (  # noqa: E402
     draw_groups,
     settings_differences,
     write_atomic,
+    write_table_csv,
 )
 
 from tactgp.config import compose_config, config_dir, list_options  # noqa: E402
@@ -458,10 +459,7 @@ def report(settings: dict[str, Any]) -> dict[str, Any]:
                 "mean_pool_reused": float(np.mean([r["pool_reused"] for r in rows])),
                 "mean_wall_s": float(np.mean([r["wall_s"] for r in rows])),
             })
-    keys = list(summary[0]) if summary else []
-    write_atomic(out / "summary.csv", "\n".join(
-        [",".join(keys)] + [",".join(f"{r[k]:.4f}" if isinstance(r[k], float) else str(r[k])
-                                     for k in keys) for r in summary]) + "\n")
+    write_table_csv(out / "summary.csv", summary)
     gain = {mode: gains(results, mode, strategies) for mode in MODES}
     write_atomic(out / "summary.json", json.dumps({"summary": summary, "gains": gain},
                                                   indent=1))

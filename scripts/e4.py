@@ -49,7 +49,13 @@ from omegaconf import OmegaConf  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import e3  # noqa: E402
-from _pool import PoolSampler, check_run_settings, derive_seed, write_atomic  # noqa: E402
+from _pool import (  # noqa: E402
+    PoolSampler,
+    check_run_settings,
+    derive_seed,
+    write_atomic,
+    write_table_csv,
+)
 
 from tactgp.config import compose_config  # noqa: E402
 from tactgp.errors import ConfigError, TactgpError  # noqa: E402
@@ -261,10 +267,7 @@ def report(settings: dict[str, Any]) -> dict[str, Any]:
     out = Path(settings["results_dir"])
     out.mkdir(parents=True, exist_ok=True)
     summary = summarise(results, settings)
-    keys = list(summary[0]) if summary else []
-    write_atomic(out / "summary.csv", "\n".join(
-        [",".join(keys)] + [",".join(f"{r[k]:.4f}" if isinstance(r[k], float) else str(r[k])
-                                     for k in keys) for r in summary]) + "\n")
+    write_table_csv(out / "summary.csv", summary)
     lines = ["group,object,trial,update,selector,decision,correct,steps,stopped_by,actions"]
     for res in results:
         for r in res["rows"]:

@@ -51,7 +51,7 @@ import torch  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import e3  # noqa: E402
 import e4  # noqa: E402
-from _pool import PoolSampler, derive_seed, write_atomic  # noqa: E402
+from _pool import PoolSampler, derive_seed, write_atomic, write_table_csv  # noqa: E402
 
 from tactgp.errors import ConfigError  # noqa: E402
 from tactgp.tasks.recognise import search_target, target_observation_model  # noqa: E402
@@ -187,10 +187,7 @@ def report(settings: dict[str, Any]) -> dict[str, Any]:
     out = Path(settings["results_dir"])
     out.mkdir(parents=True, exist_ok=True)
     summary = summarise(results, settings)
-    keys = list(summary[0]) if summary else []
-    write_atomic(out / "summary.csv", "\n".join(
-        [",".join(keys)] + [",".join(f"{r[k]:.4f}" if isinstance(r[k], float) else str(r[k])
-                                     for k in keys) for r in summary]) + "\n")
+    write_table_csv(out / "summary.csv", summary)
     lines = ["group,trial,update,selector,object,kind,decided_target,correct,steps,"
              "stopped_by,p_target,actions"]
     for res in results:
