@@ -131,7 +131,45 @@ def _check_fixed_values(mode: str, **values: float | None) -> None:
         )
 
 
-class ExactGPR(ExactGP, GPyTorchModel, FantasizeMixin):
+class ExactPosteriorMixin:
+    """The posterior of tactgp's exact-inference GPs (ExactGPR, SGPR): inputs checked
+    against the model's dimension ``self._d``, and exact variances.
+
+    Put it before the BoTorch model class in the bases, so its ``posterior`` wraps
+    BoTorch's.
+    """
+
+    _d: int
+
+    def posterior(
+        self,
+        X: Any,
+        observation_noise: bool | torch.Tensor = False,
+        posterior_transform: Any = None,
+        **kwargs: Any,
+    ) -> GPyTorchPosterior:
+        """Posterior at ``X``, in the original output units.
+
+        Args:
+            X: `(b) x q x d` test inputs.
+            observation_noise: False for the latent ``f`` (variance ``v(p)``), True to
+                add ``sn^2``.
+            posterior_transform: optional BoTorch ``PosteriorTransform``.
+
+        Returns:
+            A ``GPyTorchPosterior`` with a full `(b) x q` ``MultivariateNormal``.
+        """
+        X = _check_test_X(X, self._d)
+        # BoTorch turns LOVE (fast_pred_var) on by default; the exact variances are
+        # cheap at these sizes and are what the reference equations define.
+        with gpytorch.settings.fast_pred_var(False):
+            return super().posterior(
+                X, observation_noise=observation_noise,
+                posterior_transform=posterior_transform, **kwargs,
+            )
+
+
+class ExactGPR(ExactPosteriorMixin, ExactGP, GPyTorchModel, FantasizeMixin):
     """Exact GP regression with the paper's RBF kernel, as a BoTorch ``Model``.
 
     Hyperparameter modes:
@@ -295,33 +333,6 @@ class ExactGPR(ExactGP, GPyTorchModel, FantasizeMixin):
         """Prior at ``x`` (`... x q x d`), on the scaled inputs."""
         z = self._scale(x)
         return MultivariateNormal(self.mean_module(z), self.covar_module(z))
-
-    def posterior(
-        self,
-        X: Any,
-        observation_noise: bool | torch.Tensor = False,
-        posterior_transform: Any = None,
-        **kwargs: Any,
-    ) -> GPyTorchPosterior:
-        """Posterior at ``X``, in the original output units.
-
-        Args:
-            X: `(b) x q x d` test inputs.
-            observation_noise: False for the latent ``f`` (variance ``v(p)``), True to
-                add ``sn^2``.
-            posterior_transform: optional BoTorch ``PosteriorTransform``.
-
-        Returns:
-            A ``GPyTorchPosterior`` with a full `(b) x q` ``MultivariateNormal``.
-        """
-        X = _check_test_X(X, self._d)
-        # BoTorch turns LOVE (fast_pred_var) on by default; the exact variances are
-        # cheap at these sizes and are what the reference equations define.
-        with gpytorch.settings.fast_pred_var(False):
-            return super().posterior(
-                X, observation_noise=observation_noise,
-                posterior_transform=posterior_transform, **kwargs,
-            )
 
     @property
     def input_bounds(self) -> torch.Tensor | None:

@@ -24,7 +24,6 @@ from __future__ import annotations
 import numbers
 from typing import Any
 
-import gpytorch
 import torch
 from botorch.models.approximate_gp import ApproximateGPyTorchModel
 from botorch.models.gpytorch import GPyTorchModel
@@ -41,7 +40,7 @@ from gpytorch.variational import CholeskyVariationalDistribution, VariationalStr
 from tactgp._validation import check_train_data
 from tactgp.errors import InvalidInputError
 from tactgp.models.fitting import fit_mle
-from tactgp.models.regression import _check_bounds, _check_test_X
+from tactgp.models.regression import ExactPosteriorMixin, _check_bounds, _check_test_X
 
 # Same floor as the exact model: sn^2 >= 1e-6 var(y).
 _MIN_RELATIVE_NOISE = 1e-6
@@ -88,7 +87,7 @@ def _prepare(train_X: Any, train_Y: Any, input_bounds: Any) -> tuple:
     return X, bounds, lo, span, transform, y_t
 
 
-class SGPR(ExactGP, GPyTorchModel):
+class SGPR(ExactPosteriorMixin, ExactGP, GPyTorchModel):
     """Sparse GP regression (Titsias 2009) with gpytorch's ``InducingPointKernel``.
 
     Args:
@@ -147,18 +146,6 @@ class SGPR(ExactGP, GPyTorchModel):
         """Prior at ``x`` (`... x q x d`) under the Nystrom kernel."""
         z = self._scale(x)
         return MultivariateNormal(self.mean_module(z), self.covar_module(z))
-
-    def posterior(
-        self, X: Any, observation_noise: bool | torch.Tensor = False,
-        posterior_transform: Any = None, **kwargs: Any,
-    ) -> GPyTorchPosterior:
-        """Posterior at ``X`` (`(b) x q x d`), original output units."""
-        X = _check_test_X(X, self._d)
-        with gpytorch.settings.fast_pred_var(False):
-            return super().posterior(
-                X, observation_noise=observation_noise,
-                posterior_transform=posterior_transform, **kwargs,
-            )
 
     @property
     def inducing_points(self) -> torch.Tensor:
