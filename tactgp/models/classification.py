@@ -89,6 +89,15 @@ def _check_labels(X: torch.Tensor, y: Any) -> tuple[np.ndarray, np.ndarray]:
     return classes, codes
 
 
+def _feature_scale(X: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """`d` mean and standard deviation of the training features, for standardising.
+
+    A constant feature carries no information; a scale of 1 keeps it at 0.
+    """
+    std = X.std(0, correction=0)
+    return X.mean(0), torch.where(std > 0, std, torch.ones_like(std))
+
+
 def _per_class(value: Any, name: str, n_classes: int) -> torch.Tensor:
     """A positive float or a length-``n_classes`` sequence as a `C` tensor."""
     try:
@@ -206,10 +215,7 @@ class OneVsAllGPC:
         classes, codes = _check_labels(Xt, y)
         C, d = classes.size, Xt.shape[-1]
         self.classes_ = classes
-        self.feature_mean_ = Xt.mean(0)
-        std = Xt.std(0, correction=0)
-        # A constant feature carries no information; dividing by 1 keeps it at 0.
-        self.feature_std_ = torch.where(std > 0, std, torch.ones_like(std))
+        self.feature_mean_, self.feature_std_ = _feature_scale(Xt)
         Z = self._standardise(Xt)
         codes_t = torch.as_tensor(codes)
         t = torch.where(
@@ -428,9 +434,7 @@ class DirichletGPC:
         Xt = _check_features(X)
         classes, codes = _check_labels(Xt, y)
         self.classes_ = classes
-        self.feature_mean_ = Xt.mean(0)
-        std = Xt.std(0, correction=0)
-        self.feature_std_ = torch.where(std > 0, std, torch.ones_like(std))
+        self.feature_mean_, self.feature_std_ = _feature_scale(Xt)
         Z = (Xt - self.feature_mean_) / self.feature_std_
         likelihood = DirichletClassificationLikelihood(
             torch.as_tensor(codes, dtype=torch.long), alpha_epsilon=self.alpha_epsilon,
