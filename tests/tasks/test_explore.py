@@ -49,9 +49,8 @@ def test_initial_grid_has_the_corners(direction, m, n, count) -> None:
     lo, hi = C.min(0), C.max(0)
     for corner in ([lo[0], lo[1]], [lo[0], hi[1]], [hi[0], lo[1]], [hi[0], hi[1]]):
         assert np.any(np.all(np.isclose(C[idx], corner), axis=1))
-    if m == 3:  # the middle column of the 3 x 2 grid: y = 0.5 m snapped to the grid
-        assert np.any(np.isclose(C[idx][:, 0], 0.5 if 0.5 in C[:, 0] else 0.46)
-                      | np.isclose(C[idx][:, 0], 0.54))
+    if m == 3:  # the middle column of the 3 x 2 grid: y = (0.02 + 0.98) / 2, a grid point
+        assert np.sum(np.isclose(C[idx][:, 0], 0.50)) == 2
 
 
 def test_max_variance_loop_probes_each_point_once_and_variance_falls() -> None:
