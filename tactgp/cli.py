@@ -112,6 +112,7 @@ def run_exploration(cfg: DictConfig, run_dir: Path, *, show_progress: bool = Tru
                          min_gap=0.0 if cfg.scene.allow_touching else float(cfg.scene.min_gap))
     mode = str(cfg.explore.probe_mode)
     count = [0]
+    starts: dict[str, np.ndarray] = {}  # each direction's start points, for the .rrd
 
     def observe(result, model, ref) -> None:
         count[0] += 1
@@ -120,9 +121,10 @@ def run_exploration(cfg: DictConfig, run_dir: Path, *, show_progress: bool = Tru
         C = torch.as_tensor(result.candidates, dtype=torch.float64)
         with torch.no_grad():
             var = model.posterior(C).variance.reshape(-1).numpy()
-        starts = np.array([workspace.start_point(result.direction, c)
-                           for c in result.candidates])
-        logger.log_gp_variance(result.direction, count[0], starts, var,
+        if result.direction not in starts:
+            starts[result.direction] = np.array(
+                [workspace.start_point(result.direction, c) for c in result.candidates])
+        logger.log_gp_variance(result.direction, count[0], starts[result.direction], var,
                                float(cfg.explore.reference.outputscale),
                                result.total_variance[-1], result.reference_variance[-1])
 
