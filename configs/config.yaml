@@ -47,6 +47,28 @@ localisation:
   bandwidth: 0.12       # mean-shift flat-kernel radius in XY (m); see perception/localisation.py
   min_cluster_size: 5
 
+# Active learning of the localised objects (Algorithm 2, method.md section 3): the demo's
+# second stage. The budget counts the one-shot start (K properties x N objects); the
+# paper's 45. A CoM sample is one whole binary search of lifts.
+learn:
+  properties: [stiffness, texture, com]
+  budget: 30
+  retune_every: 1
+  texture_descriptor: extended  # paper (15 numbers) | extended (21: + friction, frequency)
+  com_gamma: 0.9                # the torque condition of the CoM search
+
+# Recognition in a re-arranged workspace (Algorithms 3 and 4, method.md section 4).
+recognise:
+  task: discriminate    # discriminate | target_search
+  layout_seed: 1000     # the re-arranged layout of the same objects
+  threshold: 0.9        # discrimination: stop at MAP > threshold ...
+  max_actions: 7        # ... or after this many actions (also target search's limit)
+  prior_correction: true  # p(z|o) ~ p(o|z) / p_train(o); false: the paper's p(o|z)
+  target: null          # target search: a learned object's name or class index
+  n_unknown: 2          # target search: learned objects replaced by never-learned ones
+  target_threshold: 0.9     # tau_1
+  non_target_threshold: 0.1 # tau_2
+
 run:
   dir: runs/${run.name}/${now:%Y-%m-%d_%H-%M-%S}
   name: explore

@@ -87,29 +87,37 @@ def exploration_settings(cfg: DictConfig) -> dict:
     }
 
 
-def run_exploration(cfg: DictConfig, run_dir: Path, *, show_progress: bool = True
-                    ) -> tuple[Scene, ExplorationResult, dict, Path | None]:
-    """Explore and localise as configured; write the run's files into ``run_dir``.
+def make_workspace(cfg: DictConfig) -> Workspace:
+    """The workspace of ``cfg.workspace``."""
+    return Workspace(size=tuple(cfg.workspace.size), step_xy=float(cfg.workspace.step_xy),
+                     z_levels=tuple(cfg.workspace.z_levels))
+
+
+def make_robot(cfg: DictConfig, scene: Scene, catalogue, workspace: Workspace,
+               logger: RobotLogger | None = None, seed_offset: int = 0) -> TactileRobot:
+    """The simulated robot in ``scene`` with ``cfg.robot``'s sensor settings.
+
+    ``seed_offset`` gives a second robot in the same run (a re-arranged workspace) its
+    own sensor-noise draws.
+    """
+    return TactileRobot(scene, catalogue=catalogue, workspace=workspace,
+                        sensor=SensorConfig(noise_std=float(cfg.robot.sensor_noise)),
+                        seed=int(cfg.robot.seed) + seed_offset, logger=logger,
+                        min_gap=0.0 if cfg.scene.allow_touching else float(cfg.scene.min_gap))
+
+
+def explore_scene(cfg: DictConfig, robot: TactileRobot, scene: Scene, catalogue,
+                  run_dir: Path, logger: RobotLogger | None = None, *,
+                  show_progress: bool = True) -> tuple[ExplorationResult, dict]:
+    """Explore ``robot``'s workspace and localise its objects as ``cfg`` says; write the
+    exploration's files (:func:`~tactgp.tasks.explore.write_exploration`) into ``run_dir``
+    and, with a logger, the variance maps, clusters and boxes into its recording.
 
     Returns:
-        The scene, the exploration result, the localisation report and the .rrd path
-        (None when ``run.rerun`` is false).
+        The exploration result and the localisation report.
     """
     settings = exploration_settings(cfg)
-    torch.manual_seed(int(cfg.seed))
-    workspace = Workspace(size=tuple(cfg.workspace.size), step_xy=float(cfg.workspace.step_xy),
-                          z_levels=tuple(cfg.workspace.z_levels))
-    catalogue = load_catalogue()
-    scene = load_scene(cfg, catalogue, workspace)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    scene.to_yaml(run_dir / "scene.yaml")
-    (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
-    rrd = run_dir / "run.rrd" if cfg.run.rerun else None
-    logger = RobotLogger(rrd, recording_id=run_dir.name) if rrd else None
-    robot = TactileRobot(scene, catalogue=catalogue, workspace=workspace,
-                         sensor=SensorConfig(noise_std=float(cfg.robot.sensor_noise)),
-                         seed=int(cfg.robot.seed), logger=logger,
-                         min_gap=0.0 if cfg.scene.allow_touching else float(cfg.scene.min_gap))
+    workspace = robot.workspace
     mode = str(cfg.explore.probe_mode)
     count = [0]
     starts: dict[str, np.ndarray] = {}  # each direction's start points, for the .rrd
@@ -139,13 +147,41 @@ def run_exploration(cfg: DictConfig, run_dir: Path, *, show_progress: bool = Tru
         result, bandwidth=float(cfg.localisation.bandwidth),
         min_cluster_size=int(cfg.localisation.min_cluster_size), scene=scene,
         catalogue=catalogue)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    scene.to_yaml(run_dir / "scene.yaml")
     write_exploration(run_dir, result, report)
     if logger is not None:
         logger.log_localisation(
             result.tactile_point_cloud, np.asarray(report["labels"]),
             [(np.array(o["centre"]), np.array(o["size"]), o["yaw"])
              for o in report["objects"]])
-        logger.close()
+    return result, report
+
+
+def run_exploration(cfg: DictConfig, run_dir: Path, *, show_progress: bool = True
+                    ) -> tuple[Scene, ExplorationResult, dict, Path | None]:
+    """Explore and localise as configured; write the run's files into ``run_dir``.
+
+    Returns:
+        The scene, the exploration result, the localisation report and the .rrd path
+        (None when ``run.rerun`` is false).
+    """
+    exploration_settings(cfg)  # bad settings fail before anything is built
+    torch.manual_seed(int(cfg.seed))
+    workspace = make_workspace(cfg)
+    catalogue = load_catalogue()
+    scene = load_scene(cfg, catalogue, workspace)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    rrd = run_dir / "run.rrd" if cfg.run.rerun else None
+    logger = RobotLogger(rrd, recording_id=run_dir.name) if rrd else None
+    try:
+        robot = make_robot(cfg, scene, catalogue, workspace, logger)
+        result, report = explore_scene(cfg, robot, scene, catalogue, run_dir, logger,
+                                       show_progress=show_progress)
+    finally:
+        if logger is not None:
+            logger.close()
     return scene, result, report, rrd
 
 

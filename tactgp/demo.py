@@ -1,17 +1,28 @@
 """The main job, on defaults: ``make demo`` (or ``python -m tactgp.demo [overrides]``).
 
-A random 5-object scene (``scene.seed``, default 0) is explored by touch with the
-simulated UR10 (Algorithm 1: for each direction X+, Y-, X-, Y+ a GP over the start plane
-picks every next probe by the configured acquisition function, maximum posterior variance
-by default), the tactile point cloud is clustered by mean-shift and each cluster boxed,
-and a table of found vs true objects with their errors is printed with the path of the
-run's folder and its Rerun recording (``run.rrd``). Overrides are Hydra's, e.g.::
+The whole method on the simulated UR10 with its 3-finger gripper
+(:mod:`tactgp.tasks.chain`):
 
-    python -m tactgp.demo acquisition/probe=ivr scene.seed=4
-    python -m tactgp.demo explore.probe_mode=dynamic
+1. a random 5-object workspace (``scene.seed``, default 0) is explored by touch
+   (Algorithm 1: per direction a GP over the start plane picks every next probe by the
+   configured acquisition, maximum posterior variance by default) and the objects are
+   localised (mean-shift clusters of the tactile point cloud, one box each);
+2. the localised objects are learned actively (Algorithm 2: a one-shot start, then the
+   pair of object and action of highest entropy) by pressing, sliding and lifting them;
+3. the same objects are re-arranged (``recognise.layout_seed``), explored and localised
+   again, and
+4. every localised object is recognised (Algorithm 3, CMUM by default) or, with
+   ``recognise.task=target_search recognise.target=<name>``, searched for (Algorithm 4).
 
-Later stages of the method (learning the objects, recognising them) extend this demo as
-they land.
+It prints what was found, learned and decided, with the accuracy and the paths of the
+run's folder and Rerun recordings (``learn/run.rrd``: exploration, actions, entropies;
+``recognise/run.rrd``: the second exploration, the actions and every belief over steps).
+Overrides are Hydra's, e.g.::
+
+    python -m tactgp.demo acquisition/action=eer learn.budget=45
+    python -m tactgp.demo recognise.task=target_search recognise.target=plastic_case
+
+``python -m tactgp.cli`` runs the exploration alone.
 """
 
 from __future__ import annotations
@@ -21,9 +32,9 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from tactgp.cli import run_exploration, summary_table
 from tactgp.config import compose_config
 from tactgp.errors import TactgpError
+from tactgp.tasks.chain import run_chain, summary_text
 
 
 def main(argv: Sequence[str] | None = None) -> None:
@@ -32,16 +43,14 @@ def main(argv: Sequence[str] | None = None) -> None:
     try:
         cfg = compose_config(["run.name=demo", *overrides])
         run_dir = Path(str(cfg.run.dir))
-        print(f"tactgp demo: exploring a {cfg.scene.n_objects}-object scene by touch "
-              f"({cfg.explore.probe_mode} probes, acquisition "
-              f"{cfg.acquisition.probe._target_.rsplit('.', 1)[-1]})", flush=True)
-        scene, result, report, rrd = run_exploration(cfg, run_dir)
+        print(f"tactgp demo: explore, learn and recognise {cfg.scene.n_objects} objects by "
+              f"touch; results in {run_dir}/", flush=True)
+        result = run_chain(cfg, run_dir)
     except TactgpError as exc:
         sys.exit(f"tactgp demo: {exc}")
-    print(summary_table(scene, report))
-    print(f"{result.n_probes} probes in {time.perf_counter() - start:.0f} s; "
-          f"results in {run_dir}/")
-    if rrd is not None:
+    print(summary_text(result))
+    print(f"done in {time.perf_counter() - start:.0f} s; results in {run_dir}/")
+    for rrd in result.rrd:
         print(f"Rerun recording: {rrd}  (view with: rerun {rrd})")
 
 

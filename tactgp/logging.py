@@ -28,6 +28,7 @@ Units: SI (metres, newtons, seconds).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -59,6 +60,18 @@ PROBE_INDEX = "probe"
 EXPLORATION_ENTITY = "world/exploration"
 TOTAL_VARIANCE_ENTITY = "exploration/total_variance"
 LOCALISATION_ENTITY = "world/localisation"
+#: Active learning: the mean pair entropy and each pair's, on the ``sample`` timeline.
+LEARNING_ENTITY = "learning"
+#: Recognition: each examined object's belief per class, on the ``recognition_step``
+#: timeline, and the chosen actions as text.
+RECOGNITION_ENTITY = "recognition"
+SAMPLE_INDEX = "sample"
+RECOGNITION_INDEX = "recognition_step"
+
+
+def _entity_name(name: str) -> str:
+    """A class name as one entity-path part (spaces and slashes replaced)."""
+    return "".join(ch if ch.isalnum() or ch in "_-" else "_" for ch in name)
 
 
 def direction_entity(direction: str) -> str:
@@ -108,6 +121,8 @@ class RobotLogger:
                         rrb.TimeSeriesView(name="fingertip forces", origin=FORCES_ENTITY),
                         rrb.TimeSeriesView(name="total variance",
                                            origin=TOTAL_VARIANCE_ENTITY),
+                        rrb.TimeSeriesView(name="learning entropy", origin=LEARNING_ENTITY),
+                        rrb.TimeSeriesView(name="beliefs", origin=RECOGNITION_ENTITY),
                     ),
                     column_shares=[2, 1],
                 ),
@@ -117,6 +132,7 @@ class RobotLogger:
         self._contacts: list[np.ndarray] = []
         self._lines: list[np.ndarray] = []
         self._actions = 0
+        self._recognition_step = 0
 
     def log_scene(self, world: World) -> None:
         """The static scene: table, workspace box, objects (their bounding boxes now)."""
@@ -234,6 +250,37 @@ class RobotLogger:
                 colors=palette[np.arange(len(boxes)) % len(palette)],
                 labels=[f"object {k}" for k in range(len(boxes))],
                 fill_mode=rr.components.FillMode.MajorWireframe), static=True)
+
+    def log_learning(self, sample: int, pair_entropy: np.ndarray,
+                     properties: Sequence[str], chosen: tuple[int, str] | None) -> None:
+        """One record of active learning: the `N x K` pair entropies after ``sample``
+        samples and the pair just chosen (None for the one-shot start)."""
+        self.rec.set_time(SAMPLE_INDEX, sequence=sample)
+        H = np.asarray(pair_entropy, dtype=float)
+        self.rec.log(f"{LEARNING_ENTITY}/mean_entropy", rr.Scalars(float(H.mean())))
+        for i in range(H.shape[0]):
+            for k, prop in enumerate(properties):
+                self.rec.log(f"{LEARNING_ENTITY}/pairs/object_{i}/{prop}",
+                             rr.Scalars(float(H[i, k])))
+        text = ("one-shot start: every action once on every object" if chosen is None
+                else f"chose {chosen[1]} on object {chosen[0]}")
+        self.rec.log(f"{LEARNING_ENTITY}/actions", rr.TextLog(text))
+
+    def log_beliefs(self, obj: str, beliefs: np.ndarray, classes: Sequence[str],
+                    actions: Sequence[str]) -> None:
+        """One object's recognition: the belief over ``classes`` before the first action
+        and after each (`(steps + 1) x C`), and the action of each step."""
+        B = np.asarray(beliefs, dtype=float)
+        for t in range(B.shape[0]):
+            self._recognition_step += 1
+            self.rec.set_time(RECOGNITION_INDEX, sequence=self._recognition_step)
+            for c, name in enumerate(classes):
+                self.rec.log(f"{RECOGNITION_ENTITY}/{obj}/{_entity_name(name)}",
+                             rr.Scalars(float(B[t, c])))
+            text = ("uniform belief" if t == 0
+                    else f"{actions[t - 1]} -> MAP {classes[int(B[t].argmax())]} "
+                         f"({B[t].max():.2f})")
+            self.rec.log(f"{RECOGNITION_ENTITY}/{obj}/actions", rr.TextLog(text))
 
     def close(self) -> None:
         """Flush everything to the file and close the recording."""

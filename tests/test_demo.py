@@ -1,35 +1,56 @@
-"""The demo runs on defaults (with small budgets here) and writes its run folder."""
+"""The demo's chain (explore -> learn -> re-arrange -> recognise) and the exploration
+command, on small budgets, with their files, Rerun recordings and bad-input messages."""
 
 from __future__ import annotations
 
+import csv
 import json
 
 import pytest
 from rerun.chunk import RrdReader
 
+from tactgp.cli import run_exploration
+from tactgp.config import compose_config
 from tactgp.demo import main
 from tactgp.logging import (
     EXPLORATION_ENTITY,
+    LEARNING_ENTITY,
     LOCALISATION_ENTITY,
+    RECOGNITION_ENTITY,
     TOTAL_VARIANCE_ENTITY,
     direction_entity,
 )
 
 SMALL = ["explore.budget_x=3", "explore.budget_y=2"]
+#: Three objects far apart, their length along X or Y: small explorations localise them.
+SCENE = """name: three_apart
+objects:
+- name: foam_block
+  position: [0.16, 0.22]
+  yaw: 0.0
+- name: plastic_box
+  position: [0.47, 0.50]
+  yaw: 1.5707963
+- name: wood_block
+  position: [0.18, 0.78]
+  yaw: 0.0
+"""
 
 
-def test_demo_explores_localises_and_reports(tmp_path, capsys) -> None:
-    main([*SMALL, f"run.dir={tmp_path}"])
-    out = capsys.readouterr().out
-    assert "probes in" in out and "Rerun recording" in out
-    report = json.loads((tmp_path / "localisation.json").read_text())
+def _entities(path) -> set[str]:
+    return {c.entity_path.lstrip("/") for c in RrdReader(path).stream()}
+
+
+def test_exploration_command_localises_and_reports(tmp_path) -> None:
+    cfg = compose_config([*SMALL, f"run.dir={tmp_path}"])
+    scene, result, report, rrd = run_exploration(cfg, tmp_path, show_progress=False)
     # 6 + 4 + 6 + 4 initial probes and 3 + 2 + 3 + 2 chosen ones
-    assert report["n_probes"] == 30
-    assert report["n_true"] == 5
-    for name in ("point_cloud.csv", "total_variance.csv", "scene.yaml", "config.yaml",
-                 "run.rrd"):
+    assert result.n_probes == 30 and report["n_probes"] == 30
+    assert report["n_true"] == 5 == len(scene.objects)
+    for name in ("localisation.json", "point_cloud.csv", "total_variance.csv", "scene.yaml",
+                 "config.yaml", "run.rrd"):
         assert (tmp_path / name).is_file(), name
-    entities = {c.entity_path.lstrip("/") for c in RrdReader(tmp_path / "run.rrd").stream()}
+    entities = _entities(rrd)
     for d in map(direction_entity, ("X+", "Y-", "X-", "Y+")):
         assert f"{EXPLORATION_ENTITY}/{d}/variance" in entities
         assert f"{TOTAL_VARIANCE_ENTITY}/{d}/reference" in entities
@@ -37,17 +58,65 @@ def test_demo_explores_localises_and_reports(tmp_path, capsys) -> None:
     assert (f"{LOCALISATION_ENTITY}/boxes" in entities) == bool(report["objects"])
 
 
+def test_demo_runs_the_whole_chain(tmp_path, capsys) -> None:
+    """Explore, learn (press and slide: the CoM search is covered by the slow test),
+    re-arrange, explore again and discriminate; summary, files and beliefs in the .rrd."""
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(SCENE)
+    run = tmp_path / "run"
+    main([f"scene.file={scene}", "explore.budget_x=12", "explore.budget_y=8",
+          "learn.properties=[stiffness,texture]", "learn.budget=8", "recognise.max_actions=3",
+          f"run.dir={run}"])
+    out = capsys.readouterr().out
+    assert "objects right (accuracy" in out and "Rerun recording" in out
+    summary = json.loads((run / "summary.json").read_text())
+    learning = json.loads((run / "learning.json").read_text())
+    assert len(summary["learned"]) >= 2
+    assert len(learning["samples"]) == 8 - 2 * (3 - len(summary["learned"]))
+    assert learning["n_start"] == 2 * len(summary["learned"])
+    rows = list(csv.DictReader((run / "decisions.csv").open()))
+    assert {r["true_object"] for r in rows} >= {"foam_block", "plastic_box", "wood_block"}
+    for r in rows:
+        if r["decision"]:
+            assert 1 <= int(r["steps"]) <= 3
+            assert set(r["actions"].split()) <= {"stiffness", "texture"}
+    scored = [r for r in summary["decisions"] if r["true_object"]]
+    assert summary["accuracy"] == pytest.approx(
+        sum(r["correct"] for r in scored) / len(scored))
+    learn_entities = _entities(run / "learn" / "run.rrd")
+    assert f"{LEARNING_ENTITY}/mean_entropy" in learn_entities
+    rec_entities = _entities(run / "recognise" / "run.rrd")
+    decided = [r for r in rows if r["decision"]]
+    assert decided
+    j = decided[0]["object"]
+    assert f"{RECOGNITION_ENTITY}/object_{j}/actions" in rec_entities
+    assert any(e.startswith(f"{RECOGNITION_ENTITY}/object_{j}/") and e.endswith(
+        decided[0]["decision"]) for e in rec_entities)
+    for phase in ("learn", "recognise"):
+        assert (run / phase / "localisation.json").is_file()
+
+
 @pytest.mark.parametrize(("override", "message"), [
-    ("explore.tau=-1", r"tau must be >= 0.*-1"),
-    ("explore.budget_y=0", r"budget for Y- must be a positive number of probes, got 0"),
-    ("explore.initial_grid_x=[3]", r"initial_grid_x must be \[M, N\]"),
-    ("scene.file=/nonexistent/scene.yaml", r"scene file '/nonexistent/scene.yaml' does not"),
-    ("workspace.step_xy=2.0", r"step_xy = 2.0 m is larger than the workspace"),
-    ("acquisition/probe=nope", r"unknown option 'nope' for acquisition/probe"),
+    (["explore.tau=-1"], r"tau must be >= 0.*-1"),
+    (["explore.budget_y=0"], r"budget for Y- must be a positive number of probes, got 0"),
+    (["explore.initial_grid_x=[3]"], r"initial_grid_x must be \[M, N\]"),
+    (["scene.file=/nonexistent/scene.yaml"], r"scene file '/nonexistent/scene.yaml' does not"),
+    (["workspace.step_xy=2.0"], r"step_xy = 2.0 m is larger than the workspace"),
+    (["acquisition/probe=nope"], r"unknown option 'nope' for acquisition/probe"),
+    (["learn.budget=14"], r"learn.budget must be an integer >= the 15 one-shot start "
+                          r"samples \(3 properties x 5 objects\), got 14"),
+    (["recognise.threshold=1.5"], r"recognise.threshold must be in \(0, 1\), got 1.5"),
+    (["recognise.non_target_threshold=0"],
+     r"recognise.non_target_threshold must be in \(0, 1\), got 0"),
+    (["recognise.max_actions=0"], r"recognise.max_actions must be an integer >= 1, got 0"),
+    (["recognise.task=target_search", "recognise.target=glass_block"],
+     r"recognise.target 'glass_block' is not among the objects to learn"),
+    (["recognise.task=search"], r"recognise.task must be one of"),
+    (["learn.texture_descriptor=fft"], r"learn.texture_descriptor must be one of"),
 ])
 def test_demo_bad_input_exits_with_one_message(tmp_path, override, message) -> None:
     with pytest.raises(SystemExit, match=message):
-        main([override, f"run.dir={tmp_path}"])
+        main([*override, f"run.dir={tmp_path}"])
 
 
 def test_malformed_scene_file_is_one_clear_error(tmp_path) -> None:

@@ -1,0 +1,478 @@
+r"""The whole method on one robot: explore, learn, recognise (the demo's main job).
+
+1. **Explore and localise** the workspace (Algorithm 1, :mod:`tactgp.tasks.explore`).
+2. **Learn** the localised objects actively (Algorithm 2, :func:`~tactgp.tasks.learn.
+   learn_objects`): every action runs on the simulated robot at the object's estimated
+   pose (:func:`robot_sampler`). The robot does not know what the objects are: each
+   localised object is a class ("object 0", "object 1", ...); the simulation's names
+   are used only to score the result.
+3. **Re-arrange** the same objects (a new layout from ``recognise.layout_seed``), explore
+   and localise that workspace with a fresh robot, and
+4. **recognise** every localised object: discrimination (Algorithm 3) over the learned
+   objects, or target search (Algorithm 4) for ``recognise.target`` with
+   ``recognise.n_unknown`` learned objects replaced by never-learned catalogue objects.
+
+Choices where the method is silent (written here as the spec asks):
+
+- An object whose one-shot start action fails on the robot (e.g. a box that merged two
+  objects, too wide to grasp) is not learned; it is listed in ``learning.json`` with the
+  error. Learning needs at least two learned objects.
+- Each learned object is named after the true object its cluster matched (Hungarian on
+  centres, :func:`~tactgp.tasks.explore.localise_exploration`) for scoring only.
+- In the re-arranged workspace a true object that localisation missed, or whose actions
+  failed, counts as a wrong decision (experiments.md E4); the summary lists both. A
+  cluster that no true object was matched to (an object split in two, stray contacts)
+  is examined like any other (the robot cannot tell), listed, and not scored.
+- A CoM sample is one whole binary search of lifts (as in E2), its feature eta with the
+  paper's torque condition (gamma = 0.9, ``learn.com_gamma``).
+
+Files (``run_dir``): ``learn/`` and ``recognise/`` each hold the exploration's files
+(:func:`tactgp.cli.explore_scene`) and a Rerun recording ``run.rrd``; ``learning.json``
+(the samples, entropies, failed objects), ``decisions.csv`` and ``summary.json``.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from tactgp.acquisition.learning import DEFAULT_PROPERTY_NAMES
+from tactgp.errors import ConfigError, RobotError
+from tactgp.logging import RobotLogger
+from tactgp.robot.objects import load_catalogue
+from tactgp.robot.robot import TactileRobot
+from tactgp.robot.scene import Scene, generate_scene
+from tactgp.robot.signals import ObjectEstimate
+from tactgp.tasks.learn import LearnResult, learn_objects, resolve_properties
+from tactgp.tasks.perceive import measure_com, measure_stiffness, measure_texture
+from tactgp.tasks.recognise import (
+    ObservationModel,
+    discriminate,
+    search_target,
+    target_observation_model,
+)
+
+#: ``recognise.task`` values.
+TASKS = ("discriminate", "target_search")
+#: ``learn.texture_descriptor`` values.
+DESCRIPTORS = ("paper", "extended")
+
+
+def estimates_from_report(report: dict) -> list[ObjectEstimate]:
+    """The localised objects of a localisation report as action targets."""
+    return [ObjectEstimate(centre=np.asarray(o["centre"], dtype=float),
+                           size=np.asarray(o["size"], dtype=float), yaw=float(o["yaw"]))
+            for o in report["objects"]]
+
+
+def robot_sampler(
+    robot: TactileRobot,
+    estimates: Sequence[ObjectEstimate],
+    *,
+    texture_descriptor: str = "extended",
+    com_gamma: float = 0.9,
+    on_sample: Callable[[int, str, np.ndarray, float], None] | None = None,
+) -> Callable[[int, str], np.ndarray]:
+    """``sample(object index, property)`` executing the property's action on the robot.
+
+    Properties: stiffness (one press, S), texture (one slide, the chosen descriptor), com
+    (one CoM search, eta). ``on_sample(i, property, features, seconds)`` is called after
+    each.
+
+    Raises:
+        RobotError: the action failed (from the robot).
+    """
+    if texture_descriptor not in DESCRIPTORS:
+        raise ConfigError(f"texture_descriptor must be one of {DESCRIPTORS}, "
+                          f"got {texture_descriptor!r}")
+
+    def sample(i: int, prop: str) -> np.ndarray:
+        est = estimates[i]
+        start = time.perf_counter()
+        if prop == "stiffness":
+            x = np.array([measure_stiffness(robot, est).stiffness])
+        elif prop == "texture":
+            t = measure_texture(robot, est, descriptor=texture_descriptor)
+            x = t.paper if texture_descriptor == "paper" else t.extended
+        elif prop == "com":
+            x = np.array([measure_com(robot, est, gamma=com_gamma).eta])
+        else:
+            raise ConfigError(f"unknown property {prop!r}; properties are "
+                              f"{DEFAULT_PROPERTY_NAMES}")
+        x = np.asarray(x, dtype=np.float64)
+        if on_sample is not None:
+            on_sample(i, prop, x, time.perf_counter() - start)
+        return x
+
+    return sample
+
+
+@dataclass
+class ChainResult:
+    """What the chain produced (see the module docstring for the files)."""
+
+    learned: list[str]                      # per class: the true object it matched
+    failed_learning: dict[int, str]         # localised object -> why it was not learned
+    learning: LearnResult | None
+    rows: list[dict] = field(default_factory=list)   # one per true object of layout 2
+    accuracy: float = float("nan")
+    seconds: float = 0.0
+    rrd: list[Path] = field(default_factory=list)
+    task: str = "discriminate"
+
+
+def check_chain_config(cfg: DictConfig, n_objects: int | None = None) -> None:
+    """Fail before anything runs on settings that cannot work, naming the value.
+
+    Raises:
+        ConfigError: a budget below the one-shot start (K properties x the scene's
+            objects: ``n_objects``, default ``scene.n_objects``), thresholds outside
+            (0, 1) or misordered, max_actions < 1, an
+            unknown task, descriptor or property, a target that is not one of the scene's
+            objects, or more unknown objects than the catalogue holds.
+    """
+    props = resolve_properties(list(cfg.learn.properties))
+    n = int(cfg.scene.n_objects if n_objects is None else n_objects)
+    budget = cfg.learn.budget
+    if isinstance(budget, bool) or not isinstance(budget, int) or budget < len(props) * n:
+        raise ConfigError(
+            f"learn.budget must be an integer >= the {len(props) * n} one-shot start "
+            f"samples ({len(props)} properties x {n} objects), got {budget!r}")
+    rc = cfg.recognise
+    if rc.task not in TASKS:
+        raise ConfigError(f"recognise.task must be one of {TASKS}, got {rc.task!r}")
+    for key in ("threshold", "target_threshold", "non_target_threshold"):
+        v = rc[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 < v < 1:
+            raise ConfigError(f"recognise.{key} must be in (0, 1), got {v!r}")
+    if rc.non_target_threshold >= rc.target_threshold:
+        raise ConfigError(f"recognise.non_target_threshold ({rc.non_target_threshold}) must "
+                          f"be below recognise.target_threshold ({rc.target_threshold})")
+    m = rc.max_actions
+    if isinstance(m, bool) or not isinstance(m, int) or m < 1:
+        raise ConfigError(f"recognise.max_actions must be an integer >= 1, got {m!r}")
+    if cfg.learn.texture_descriptor not in DESCRIPTORS:
+        raise ConfigError(f"learn.texture_descriptor must be one of {DESCRIPTORS}, "
+                          f"got {cfg.learn.texture_descriptor!r}")
+    if rc.task == "target_search":
+        k = rc.n_unknown
+        if isinstance(k, bool) or not isinstance(k, int) or not 0 <= k < n:
+            raise ConfigError(f"recognise.n_unknown must be an integer in [0, {n - 1}] "
+                              f"(objects replaced by never-learned ones), got {k!r}")
+
+
+def _check_target(target: object, learned: Sequence[str], kept: Sequence[str]) -> int:
+    """The learned class index of ``recognise.target`` (a learned object's true name or
+    its class index)."""
+    if isinstance(target, str) and target in learned:
+        index = list(learned).index(target)
+    elif isinstance(target, int) and not isinstance(target, bool) and 0 <= target < len(
+            learned):
+        index = target
+    else:
+        raise ConfigError(f"recognise.target {target!r} is not among the learned objects "
+                          f"{list(learned)} (a name or a class index)")
+    if learned[index] not in kept:
+        raise ConfigError(f"recognise.target {learned[index]!r} was replaced by an unknown "
+                          f"object in the re-arranged workspace; the workspace keeps "
+                          f"{list(kept)}")
+    return index
+
+
+def _log(show: bool, msg: str) -> None:
+    if show:
+        print(msg, flush=True)
+
+
+def run_chain(cfg: DictConfig, run_dir: Path, *, show_progress: bool = True) -> ChainResult:
+    """Explore, learn, re-arrange, explore again, recognise (module docstring).
+
+    Raises:
+        ConfigError: bad settings (:func:`check_chain_config`), fewer than two
+            learnable objects, or a target not among the learned objects.
+        RobotError: an action failed during the chosen learning samples.
+    """
+    from tactgp.cli import (
+        explore_scene,
+        load_scene,
+        make_robot,
+        make_workspace,
+        summary_table,
+    )
+
+    t0 = time.perf_counter()
+    torch.manual_seed(int(cfg.seed))
+    catalogue = load_catalogue()
+    workspace = make_workspace(cfg)
+    scene1 = load_scene(cfg, catalogue, workspace)
+    check_chain_config(cfg, len(scene1.objects))
+    if cfg.recognise.task == "target_search" and isinstance(cfg.recognise.target, str) and (
+            cfg.recognise.target not in [p.name for p in scene1.objects]):
+        raise ConfigError(f"recognise.target {cfg.recognise.target!r} is not among the "
+                          f"objects to learn {[p.name for p in scene1.objects]}")
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    props = resolve_properties(list(cfg.learn.properties))
+    show = show_progress
+    rrds: list[Path] = []
+
+    def logger_for(name: str) -> RobotLogger | None:
+        if not cfg.run.rerun:
+            return None
+        path = run_dir / name / "run.rrd"
+        rrds.append(path)
+        return RobotLogger(path, recording_id=f"{run_dir.name}-{name}")
+
+    # 1-2. Explore, localise and learn the first layout.
+    log1 = logger_for("learn")
+    try:
+        robot1 = make_robot(cfg, scene1, catalogue, workspace, log1)
+        _log(show, f"[1/4] exploring a {len(scene1.objects)}-object workspace by touch "
+                   f"({cfg.explore.probe_mode} probes)")
+        _, report1 = explore_scene(cfg, robot1, scene1, catalogue, run_dir / "learn", log1,
+                                   show_progress=show)
+        estimates = estimates_from_report(report1)
+        names1 = [o.get("true_object") or f"object {k}"
+                  for k, o in enumerate(report1["objects"])]
+        _log(show, summary_table(scene1, report1))
+        learning, learned_idx, failed, learned = _learn(cfg, robot1, estimates, names1, props,
+                                                        log1, show, len(scene1.objects))
+    finally:
+        if log1 is not None:
+            log1.close()
+    (run_dir / "learning.json").write_text(json.dumps(_learning_record(
+        learning, learned, learned_idx, failed), indent=1))
+
+    # 3. The re-arranged workspace.
+    scene2, unknown = _rearranged(cfg, scene1, learned, catalogue, workspace)
+    target = None
+    if cfg.recognise.task == "target_search":
+        target = _check_target(cfg.recognise.target, learned, [p.name for p in scene2.objects])
+    log2 = logger_for("recognise")
+    try:
+        robot2 = make_robot(cfg, scene2, catalogue, workspace, log2, seed_offset=1)
+        _log(show, f"[3/4] re-arranged workspace (layout seed {cfg.recognise.layout_seed}): "
+                   "exploring and localising again")
+        _, report2 = explore_scene(cfg, robot2, scene2, catalogue, run_dir / "recognise",
+                                   log2, show_progress=show)
+        estimates2 = estimates_from_report(report2)
+        _log(show, summary_table(scene2, report2))
+        rows = _recognise(cfg, robot2, estimates2, report2, scene2, learning, learned,
+                          unknown, target, log2, show)
+    finally:
+        if log2 is not None:
+            log2.close()
+    correct = [r["correct"] for r in rows if r["true_object"] is not None]
+    result = ChainResult(learned=learned, failed_learning=failed, learning=learning, rows=rows,
+                         accuracy=float(np.mean(correct)) if correct else float("nan"),
+                         seconds=time.perf_counter() - t0, rrd=rrds,
+                         task=str(cfg.recognise.task))
+    _write_decisions(run_dir / "decisions.csv", rows)
+    (run_dir / "summary.json").write_text(json.dumps({
+        "task": result.task, "learned": learned,
+        "failed_learning": {str(k): v for k, v in failed.items()},
+        "accuracy": result.accuracy, "seconds": result.seconds,
+        "decisions": rows, "rrd": [str(p) for p in rrds]}, indent=1))
+    return result
+
+
+def _learn(cfg, robot, estimates, names, props, logger, show, n_true):
+    """One-shot start on every localised object (dropping those whose actions fail), then
+    ATOL's chosen samples. Returns (result, learned indices, failures, learned names)."""
+    lc = cfg.learn
+    start: dict[tuple[int, str], np.ndarray] = {}
+    failed: dict[int, str] = {}
+    n_actions = [0]
+
+    def on_sample(i, prop, x, seconds):
+        n_actions[0] += 1
+        _log(show, f"      sample {n_actions[0]:>2}: {prop:<9} on object {i} "
+                   f"({names[i]}): {np.array2string(x[:3], precision=3)}"
+                   f"{' ...' if x.size > 3 else ''}  {seconds:.1f} s")
+
+    sample = robot_sampler(robot, estimates, texture_descriptor=str(lc.texture_descriptor),
+                           com_gamma=float(lc.com_gamma), on_sample=on_sample)
+    _log(show, f"[2/4] learning the objects actively: one-shot start, then "
+               f"{cfg.acquisition.learning._target_.rsplit('.', 1)[-1]} up to "
+               f"{lc.budget} samples in all")
+    for i in range(len(estimates)):
+        try:
+            for prop in props:
+                start[i, prop] = sample(i, prop)
+        except RobotError as exc:
+            failed[i] = str(exc)
+            _log(show, f"      object {i} ({names[i]}) cannot be learned: {exc}")
+    learned_idx = [i for i in range(len(estimates)) if i not in failed]
+    if len(learned_idx) < 2:
+        raise ConfigError(f"learning needs at least 2 localised objects whose actions "
+                          f"succeed; got {len(learned_idx)} of {len(estimates)} localised")
+    budget = int(lc.budget) - len(props) * (n_true - len(learned_idx))
+    budget = max(budget, len(props) * len(learned_idx))
+
+    def replay_then_act(c: int, prop: str) -> np.ndarray:
+        i = learned_idx[c]
+        x = start.pop((i, prop), None)
+        return x if x is not None else sample(i, prop)
+
+    def observer(res: LearnResult) -> None:
+        if logger is not None and res.samples:
+            s = res.samples[-1]
+            logger.log_learning(len(res.samples), res.pair_entropy[-1], props,
+                                (s.object_index, s.property) if len(res.samples) > res.n_start
+                                else None)
+
+    result = learn_objects(replay_then_act, len(learned_idx), cfg.model.classification,
+                           cfg.acquisition.learning, properties=props, budget=budget,
+                           retune_every=int(lc.retune_every), observer=observer)
+    learned = [names[i] for i in learned_idx]
+    return result, learned_idx, failed, learned
+
+
+def _learning_record(result: LearnResult, learned, learned_idx, failed) -> dict:
+    return {
+        "learned": learned, "localised_index": learned_idx,
+        "failed": {str(k): v for k, v in failed.items()},
+        "samples": [{"object": s.object_index, "property": s.property,
+                     "features": np.asarray(s.features).tolist()} for s in result.samples],
+        "n_start": result.n_start, "mean_entropy": result.mean_entropy,
+        "stopped_by": result.stopped_by,
+    }
+
+
+def _rearranged(cfg, scene1: Scene, learned, catalogue, workspace) -> tuple[Scene, list[str]]:
+    """The second layout: the first layout's objects at new poses; for target search,
+    ``n_unknown`` learned objects (not the target) swapped for never-learned ones."""
+    names = [p.name for p in scene1.objects]
+    unknown: list[str] = []
+    rc = cfg.recognise
+    if rc.task == "target_search" and rc.n_unknown:
+        rng = np.random.default_rng(int(rc.layout_seed))
+        target = rc.target if isinstance(rc.target, str) else (
+            learned[rc.target] if isinstance(rc.target, int) and 0 <= rc.target < len(learned)
+            else None)
+        replaceable = [n for n in names if n != target]
+        out = set(rng.choice(replaceable, size=int(rc.n_unknown), replace=False).tolist())
+        pool = [n for n in catalogue if n not in names]
+        unknown = rng.choice(pool, size=len(out), replace=False).tolist()
+        names = [n for n in names if n not in out] + unknown
+    min_gap = 0.0 if cfg.scene.allow_touching else float(cfg.scene.min_gap)
+    scene = generate_scene(catalogue, len(names), int(rc.layout_seed), workspace,
+                           min_gap=min_gap, names=names,
+                           allow_touching=bool(cfg.scene.allow_touching))
+    return scene, unknown
+
+
+def _recognise(cfg, robot, estimates, report, scene, learning, learned, unknown, target,
+               logger, show) -> list[dict]:
+    rc = cfg.recognise
+    model = ObservationModel.from_learning(learning, class_names=tuple(learned))
+    if target is not None:
+        features, labels = learning.training_data()
+        model = target_observation_model(cfg.model.classification, features, labels, target)
+    names2 = [o.get("true_object") for o in report["objects"]]
+    step = 0
+
+    def on_sample(i, prop, x, seconds):
+        _log(show, f"      {prop:<9} on object {i}: {np.array2string(x[:3], precision=3)}"
+                   f"{' ...' if x.size > 3 else ''}  {seconds:.1f} s")
+
+    sample = robot_sampler(robot, estimates, texture_descriptor=str(cfg.learn.texture_descriptor),
+                           com_gamma=float(cfg.learn.com_gamma), on_sample=on_sample)
+    what = ("discriminating" if target is None
+            else f"searching for the target {learned[target]!r}")
+    selector = cfg.acquisition.action._target_.rsplit('.', 1)[-1]
+    _log(show, f"[4/4] {what} with {selector}: every localised object until "
+               f"MAP > {rc.threshold if target is None else rc.target_threshold} or "
+               f"{rc.max_actions} actions")
+    rows = []
+    for j in range(len(estimates)):
+        truth = names2[j]  # None: a cluster no true object was matched to
+        row = {"object": j, "true_object": truth, "localised": True}
+        try:
+            if target is None:
+                out = discriminate(sample, j, model, cfg.acquisition.action,
+                                   threshold=float(rc.threshold), max_actions=int(rc.max_actions),
+                                   prior_correction=bool(rc.prior_correction), step=step)
+                decision = learned[out.decision]
+                row.update(decision=decision, steps=out.steps, actions=" ".join(out.actions),
+                           belief=float(out.beliefs[-1].max()), stopped_by=out.stopped_by,
+                           correct=truth is not None and decision == truth)
+                trace = out.beliefs
+            else:
+                (out,) = search_target(
+                    sample, [j], model, cfg.acquisition.action,
+                    target_threshold=float(rc.target_threshold),
+                    non_target_threshold=float(rc.non_target_threshold),
+                    max_actions=int(rc.max_actions),
+                    prior_correction=bool(rc.prior_correction), step=step)
+                is_target = truth == learned[target]
+                row.update(decision="target" if out.is_target else "non-target",
+                           steps=out.steps, actions=" ".join(out.actions),
+                           belief=float(out.p_target[-1]), stopped_by=out.stopped_by,
+                           correct=out.is_target == is_target, unknown=truth in unknown)
+                trace = np.stack([1 - out.p_target, out.p_target], axis=1)
+            step += out.steps
+        except RobotError as exc:
+            row.update(decision=None, steps=0, actions="", belief=float("nan"),
+                       stopped_by=f"robot error: {exc}", correct=False)
+            trace = None
+        if logger is not None and trace is not None:
+            classes = list(learned) if target is None else ["non-target", "target"]
+            logger.log_beliefs(f"object_{j}", trace, classes, out.actions)
+        _log(show, f"      object {j} (truly {truth}): {row['decision']} after {row['steps']} "
+                   f"actions [{row['actions']}] -> {'right' if row['correct'] else 'WRONG'}")
+        rows.append(row)
+    found = set(names2)
+    for p in scene.objects:
+        if p.name not in found:
+            rows.append({"object": None, "true_object": p.name, "localised": False,
+                         "decision": None, "steps": 0, "actions": "", "belief": float("nan"),
+                         "stopped_by": "not localised", "correct": False})
+    return rows
+
+
+def _write_decisions(path: Path, rows: list[dict]) -> None:
+    keys = ["object", "true_object", "localised", "decision", "correct", "steps", "actions",
+            "belief", "stopped_by", "unknown"]
+    with path.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows)
+
+
+def summary_text(result: ChainResult) -> str:
+    """The chain's summary: learned objects, decisions, steps, accuracy."""
+    lines = [f"learned objects: {', '.join(result.learned)}"]
+    if result.failed_learning:
+        lines.append(f"not learned (actions failed): {len(result.failed_learning)} "
+                     "localised object(s)")
+    if result.learning is not None:
+        h = result.learning.mean_entropy
+        lines.append(f"learning: {len(result.learning.samples)} samples "
+                     f"({result.learning.n_start} one-shot start); mean entropy "
+                     f"{h[0]:.3f} -> {h[-1]:.3f} nats")
+    lines.append(f"{'true object':<22} {'decision':<22} {'steps':>5}  actions")
+    for r in result.rows:
+        lines.append(f"{r['true_object'] or '(no match)':<22} {r['decision']!s:<22} "
+                     f"{r['steps']:>5}  {r['actions'] or r['stopped_by']}")
+    true_rows = [r for r in result.rows if r["true_object"] is not None]
+    steps = [r["steps"] for r in true_rows if r["localised"] and r["decision"] is not None]
+    lines.append(f"{result.task}: {sum(r['correct'] for r in true_rows)} / {len(true_rows)} "
+                 f"objects right (accuracy {result.accuracy:.0%}); mean steps "
+                 f"{np.mean(steps) if steps else float('nan'):.1f}; "
+                 f"{sum(not r['localised'] for r in true_rows)} not localised, "
+                 f"{sum(r['decision'] is None and r['localised'] for r in true_rows)} with "
+                 f"failed actions, {len(result.rows) - len(true_rows)} extra cluster(s)")
+    return "\n".join(lines)
+
+
+__all__ = ["DESCRIPTORS", "TASKS", "ChainResult", "check_chain_config",
+           "estimates_from_report", "robot_sampler", "run_chain", "summary_text"]
