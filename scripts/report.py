@@ -1,0 +1,203 @@
+"""One document over every experiment: regenerate the E1-E5 reports, then combine them.
+
+::
+
+    python scripts/report.py                 # regenerate each report where its results
+                                             # exist, then write docs/results/REPORT.md
+    python scripts/report.py --combine-only  # only combine the reports as they are
+
+Regeneration runs each experiment's own report stage, which reads only that experiment's
+stored results (never re-simulates):
+
+| experiment | report command | reads |
+|---|---|---|
+| E1 | ``scripts/e1.py --report-only`` | ``runs/e1/jobs/*/result.json`` |
+| E2 | ``scripts/e2.py e2.stage=report`` | ``docs/results/e2/features.npz`` |
+| E3 | ``scripts/e3.py e3.stage=report`` | ``runs/e3/`` |
+| E4 | ``scripts/e4.py e4.stage=report`` | ``runs/e4/`` |
+| E5 | ``scripts/e5.py e5.stage=report`` | ``runs/e5/`` |
+
+``runs/`` is not committed: on a machine without an experiment's results its committed
+report is used as it is, and the document says so (run the experiment's script to
+produce them). The document has an overview table (tactgp beside the paper's published
+numbers, read from each experiment's summary files), then every report in full with its
+figures embedded, headings moved one level down and links rewritten to the report's
+folder.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "docs" / "results"
+OUT = RESULTS / "REPORT.md"
+
+#: experiment -> (title, report command, the results its report stage needs)
+EXPERIMENTS = {
+    "e1": ("E1: active workspace exploration", ["scripts/e1.py", "--report-only"],
+           ROOT / "runs" / "e1" / "jobs"),
+    "e2": ("E2: physical properties, the test set", ["scripts/e2.py", "e2.stage=report"],
+           RESULTS / "e2" / "features.npz"),
+    "e3": ("E3: active object learning", ["scripts/e3.py", "e3.stage=report"],
+           ROOT / "runs" / "e3"),
+    "e4": ("E4: active object discrimination", ["scripts/e4.py", "e4.stage=report"],
+           ROOT / "runs" / "e4"),
+    "e5": ("E5: active target search", ["scripts/e5.py", "e5.stage=report"],
+           ROOT / "runs" / "e5"),
+}
+
+
+def regenerate(name: str) -> str:
+    """Run one experiment's report stage; return a line saying what happened."""
+    _, command, needs = EXPERIMENTS[name]
+    if not needs.exists():
+        return (f"{name.upper()}: its results ({needs.relative_to(ROOT)}) are not on this "
+                f"machine; the committed report is used (run `python {command[0]}` to "
+                "produce them)")
+    start = time.perf_counter()
+    print(f"regenerating {name.upper()}: python {' '.join(command)}", flush=True)
+    done = subprocess.run([sys.executable, *command], cwd=ROOT, capture_output=True,
+                          text=True)
+    if done.returncode != 0:
+        tail = (done.stderr or done.stdout).strip().splitlines()[-5:]
+        raise SystemExit(f"report.py: {' '.join(command)} failed (exit {done.returncode}):\n"
+                         + "\n".join(tail))
+    return f"{name.upper()}: regenerated in {time.perf_counter() - start:.0f} s"
+
+
+def _rows(path: Path) -> list[dict]:
+    with path.open() as f:
+        return list(csv.DictReader(f))
+
+
+def _pct(v: object) -> str:
+    try:
+        return f"{100 * float(v):.1f}%"
+    except (TypeError, ValueError):
+        return "-"
+
+
+def overview(results: Path = RESULTS) -> list[str]:
+    """The headline numbers beside the paper's, from each experiment's summary files."""
+    lines = ["| experiment | measure | tactgp | paper |", "|---|---|---|---|"]
+    e1 = results / "e1" / "reduction.csv"
+    if e1.is_file():
+        for r in _rows(e1):
+            if r["model"] == "reference" and r["A"] == "max_variance" and r["B"] in (
+                    "raster", "random"):
+                paper = "up to 65%" if r["B"] == "raster" else "up to 70%"
+                lines.append(f"| E1 | total-variance reduction {r['direction']}, active vs "
+                             f"{r['B']} (final, reference GP) | {_pct(r['reduction_final'])} | "
+                             f"{paper} |")
+    e1s = results / "e1" / "summary.json"
+    if e1s.is_file():
+        nmi = json.loads(e1s.read_text()).get("nmi", {}).get("max_variance", {})
+        if nmi:
+            lines.append(f"| E1 | mean NMI (active) | {nmi['mean_nmi']:.3f} | 0.92 |")
+            lines.append(f"| E1 | scenarios localised (active) | "
+                         f"{nmi['perfect'] + nmi['imperfect_localised']} / {nmi['n']} | "
+                         "25 / 30 |")
+    e2 = results / "e2" / "accuracy.csv"
+    if e2.is_file():
+        for r in _rows(e2):
+            lines.append(f"| E2 | cross-validated accuracy, {r['title']} | "
+                         f"{_pct(r['accuracy_mean'])} | - |")
+    e3 = results / "e3" / "summary.csv"
+    if e3.is_file():
+        paper = {"atol": "> 81%", "random": "about 71%", "uniform": "about 71%"}
+        for r in _rows(e3):
+            if r["mode"] == "all":
+                lines.append(f"| E3 | accuracy after 20 / 45 samples, {r['strategy']} | "
+                             f"{_pct(r['at_20'])} / {_pct(r['at_45'])} | "
+                             f"{paper.get(r['strategy'], '-')} at 20 |")
+    e4 = results / "e4" / "summary.csv"
+    if e4.is_file():
+        paper = {"cmum": "99.9%", "eer": "92.4%", "random": "93.2%"}
+        for r in _rows(e4):
+            lines.append(f"| E4 | decision accuracy ({r['update']} update), {r['selector']}; "
+                         f"mean steps | {_pct(r['accuracy'])}; {float(r['mean_steps']):.2f} | "
+                         f"{paper.get(r['selector'], '-')} |")
+    e5 = results / "e5" / "summary.csv"
+    if e5.is_file():
+        paper = {"cmum": "99% / 97%", "eer": "87% / 92%", "random": "90% / 94%"}
+        for r in _rows(e5):
+            lines.append(f"| E5 | target found / non-targets left ({r['update']} update), "
+                         f"{r['selector']} | {_pct(r['target_accuracy'])} / "
+                         f"{_pct(r['non_target_accuracy'])} | {paper.get(r['selector'], '-')} |")
+    return lines
+
+
+_HEADING = re.compile(r"^(#+)(\s)", re.M)
+_LINK = re.compile(r"(\]\()(?!https?:|/|#)([^)]+)(\))")
+_CODE_FILE = re.compile(r"`([\w./-]+\.(?:png|csv|md|json|yaml))`")
+
+
+def section(name: str, results: Path = RESULTS) -> list[str]:
+    """One experiment's report, headings one level down, links into its folder, and its
+    figures embedded."""
+    title = EXPERIMENTS[name][0]
+    folder = results / name
+    report = folder / "report.md"
+    if not report.is_file():
+        return [f"## {title}", "", f"No report yet: run `python {EXPERIMENTS[name][1][0]}`.", ""]
+    text = report.read_text()
+    text = _HEADING.sub(lambda m: "#" + m.group(1) + m.group(2), text)
+    text = _LINK.sub(lambda m: f"{m.group(1)}{name}/{m.group(2)}{m.group(3)}", text)
+    text = _CODE_FILE.sub(
+        lambda m: f"[`{m.group(1)}`]({name}/{m.group(1)})"
+        if (folder / m.group(1)).is_file() else m.group(0), text)
+    out = [f"## {title}", "", f"(From [`{name}/report.md`]({name}/report.md).)", "", text, ""]
+    figures = sorted(folder.glob("*.png"))
+    if figures:
+        out.append(f"### {name.upper()} figures")
+        out.append("")
+        for fig in figures:
+            out += [f"![{fig.stem}]({name}/{fig.name})", "", f"*{name}/{fig.name}*", ""]
+    return out
+
+
+def combine(notes: list[str], results: Path = RESULTS) -> Path:
+    """Write ``results``/REPORT.md (docs/results/REPORT.md) from the reports as they are."""
+    lines = ["# tactgp: every experiment in one document", "",
+             "Kaboli, Yao, Feng & Cheng (Autonomous Robots 2018) reproduced in simulation. "
+             "Made by `python scripts/report.py` from `docs/results/e1` .. `e5`; each "
+             "section is that experiment's own report, whose text explains where and why "
+             "the numbers differ from the paper.", ""]
+    if notes:
+        lines += ["This build:", "", *[f"- {n}" for n in notes], ""]
+    lines += ["## Overview: tactgp beside the paper", "", *overview(results), ""]
+    lines += ["Contents: " + ", ".join(
+        f"[{EXPERIMENTS[n][0]}](#{_anchor(EXPERIMENTS[n][0])})" for n in EXPERIMENTS), ""]
+    for name in EXPERIMENTS:
+        lines += section(name, results)
+    out = results / OUT.name
+    out.write_text("\n".join(lines).rstrip() + "\n")
+    return out
+
+
+def _anchor(title: str) -> str:
+    return re.sub(r"[^a-z0-9 -]", "", title.lower()).replace(" ", "-")
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--combine-only", action="store_true",
+                   help="do not regenerate the reports, only combine them")
+    args = p.parse_args(argv)
+    notes = [] if args.combine_only else [regenerate(n) for n in EXPERIMENTS]
+    for n in notes:
+        print(n)
+    path = combine(notes)
+    print(f"wrote {path.relative_to(ROOT)}")
+
+
+if __name__ == "__main__":
+    main()
