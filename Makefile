@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test lint bench report clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -24,6 +24,9 @@ test: $(STAMP) lint
 
 bench: $(STAMP)
 	$(BIN)/python scripts/bench_core.py
+
+report: $(STAMP)
+	MUJOCO_GL=egl $(BIN)/python scripts/report.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache
