@@ -42,10 +42,22 @@ explore:
     outputscale: 0.026
     noise: 9.0e-6
 
-# Localisation (method.md section 1, "Localisation and mapping").
+# Localisation (method.md section 1, "Localisation and mapping"; perception/localisation.py).
+# method tactile: mean-shift fragments, merged while one box explains them (contacts on its
+# faces, no probe's free path through it), boxes fitted face by face from each contact's
+# probe direction, the dome's radius taken off. paper: mean-shift (bandwidth 0.12) and
+# minimum-area boxes. Chosen on E1's stored explorations (scripts/relocalise.py):
+# max_variance 25/30 scenarios localised (paper method 6/30).
 localisation:
-  bandwidth: 0.12       # mean-shift flat-kernel radius in XY (m); see perception/localisation.py
+  method: tactile
+  bandwidth: null       # mean-shift flat-kernel radius in XY (m); null: the method's own
+                        # (tactile 0.08, paper 0.12)
   min_cluster_size: 5
+  merge_distance: 0.125 # fragments closer than this (m) may merge
+  fit_tolerance: 0.008  # a contact within this of a face is on it (m)
+  free_margin: 0.010    # a free path may cross a box this far inside its faces (m)
+  min_inlier_fraction: 0.8
+  dome_radius: 0.010    # the fingertip dome's radius (m)
 
 # Active learning of the localised objects (Algorithm 2, method.md section 3): the demo's
 # second stage. The budget counts the one-shot start (K properties x N objects); the

@@ -202,7 +202,8 @@ def record_repetition(
                 max_lifts=c.max_lifts, reuse_grip=c.reuse_grip,
             )
             signals = m.signals
-            features.update(_com_features(m, spec, true, estimate, cfg))
+            # scored in the frame the search ran in: the refined estimate
+            features.update(_com_features(m, spec, true, m.frame, cfg))
     except TactgpError as exc:
         info["error"] = f"{type(exc).__name__}: {exc}"
         signals = []
@@ -276,7 +277,22 @@ def shard_config(cfg: DictConfig) -> dict[str, Any]:
         "seed": int(cfg.seed),
         "sensor_noise": float(cfg.robot.sensor_noise),
         **{k: e2[k] for k in _SHARD_KEYS},
+        # the actions' own settings: a shard recorded with other ones is stale
+        "actions": _action_settings(),
     }
+
+
+def _action_settings() -> dict[str, Any]:
+    """The default press, slide, lift and refinement options (their dataclass fields)."""
+    from dataclasses import asdict
+
+    from tactgp.robot.actions import LiftOptions, PressOptions, SlideOptions
+    from tactgp.robot.refine import RefineOptions
+
+    return {name: {k: (float(v) if isinstance(v, float) else v)
+                   for k, v in asdict(opts()).items()}
+            for name, opts in (("press", PressOptions), ("slide", SlideOptions),
+                               ("lift", LiftOptions), ("refine", RefineOptions))}
 
 
 def write_shard(path: Path, name: str, label: int, action: str,

@@ -87,6 +87,22 @@ def exploration_settings(cfg: DictConfig) -> dict:
     }
 
 
+def localisation_settings(cfg: DictConfig) -> dict:
+    """``cfg.localisation`` as keyword arguments of
+    :func:`~tactgp.tasks.explore.localise_exploration`.
+
+    Raises:
+        ConfigError: an unknown method, naming it.
+    """
+    opts = OmegaConf.to_container(cfg.localisation, resolve=True)
+    if opts.get("method", "tactile") not in ("tactile", "paper"):
+        raise ConfigError(f"localisation.method must be 'tactile' or 'paper', "
+                          f"got {opts['method']!r}")
+    if opts.get("method") == "paper":  # mean-shift and boxes only: no tactile options
+        opts = {k: opts[k] for k in ("method", "bandwidth", "min_cluster_size") if k in opts}
+    return opts
+
+
 def make_workspace(cfg: DictConfig) -> Workspace:
     """The workspace of ``cfg.workspace``."""
     return Workspace(size=tuple(cfg.workspace.size), step_xy=float(cfg.workspace.step_xy),
@@ -143,10 +159,8 @@ def explore_scene(cfg: DictConfig, robot: TactileRobot, scene: Scene, catalogue,
         directions=tuple(cfg.explore.directions), initial=settings["initial"],
         reference=ReferenceGP(**cfg.explore.reference), show_progress=show_progress,
         observer=observe)
-    report = localise_exploration(
-        result, bandwidth=float(cfg.localisation.bandwidth),
-        min_cluster_size=int(cfg.localisation.min_cluster_size), scene=scene,
-        catalogue=catalogue)
+    report = localise_exploration(result, scene=scene, catalogue=catalogue,
+                                  workspace=workspace, **localisation_settings(cfg))
     run_dir.mkdir(parents=True, exist_ok=True)
     scene.to_yaml(run_dir / "scene.yaml")
     write_exploration(run_dir, result, report)
@@ -167,6 +181,7 @@ def run_exploration(cfg: DictConfig, run_dir: Path, *, show_progress: bool = Tru
         (None when ``run.rerun`` is false).
     """
     exploration_settings(cfg)  # bad settings fail before anything is built
+    localisation_settings(cfg)
     torch.manual_seed(int(cfg.seed))
     workspace = make_workspace(cfg)
     catalogue = load_catalogue()

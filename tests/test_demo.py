@@ -113,6 +113,8 @@ def test_demo_runs_the_whole_chain(tmp_path, capsys) -> None:
      r"recognise.target 'glass_block' is not among the objects to learn"),
     (["recognise.task=search"], r"recognise.task must be one of"),
     (["learn.texture_descriptor=fft"], r"learn.texture_descriptor must be one of"),
+    (["localisation.method=kmeans"],
+     r"localisation.method must be 'tactile' or 'paper', got 'kmeans'"),
 ])
 def test_demo_bad_input_exits_with_one_message(tmp_path, override, message) -> None:
     with pytest.raises(SystemExit, match=message):

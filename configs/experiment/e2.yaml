@@ -24,17 +24,18 @@ e2:
     position_range: 0.02    # m, +- per axis
     yaw_range: 0.17453292519943295  # rad, +- 10 degrees
   # The pose handed to the actions: the true pose plus a localisation error in the
-  # object's frame (Gaussian, truncated). Sizes and why: docs/results/e2/README.md
-  # ("Variation"): the press was measured to break (S x 0.5 or x 5-50) at 0.5-1 degree of
-  # yaw error and at 1-2 mm across the width; an error along the length is harmless to
-  # press and slide and shifts the CoM search's frame.
+  # object's frame (Gaussian, truncated at twice its std). Every action first re-centres
+  # the gripper on the object by touch (tactgp/robot/refine.py: yaw and the centre across
+  # the width, measured back to within 0.2 degree / 0.2 mm from errors up to 5 mm and 5
+  # degrees); the error along the length is not corrected and shifts the CoM search's
+  # frame. Sizes and why: docs/results/e2/README.md ("Variation").
   localisation_error:
     along_std: 0.002        # m, along the length
     along_max: 0.004        # m
-    across_std: 0.0005      # m, across the width
-    across_max: 0.001       # m
-    yaw_std: 0.004363323129985824   # rad, 0.25 degree
-    yaw_max: 0.008726646259971648   # rad, 0.5 degree
+    across_std: 0.0025      # m, across the width
+    across_max: 0.005       # m
+    yaw_std: 0.04363323129985824   # rad, 2.5 degrees
+    yaw_max: 0.08726646259971647   # rad, 5 degrees
   com:
     rule: force_difference  # force_difference | paper
     gamma: 1.0              # recorded with the torque condition off; gamma = 0.9 is

@@ -115,13 +115,19 @@ class PressOptions(GraspOptions):
         contact_height: sensor-centre height above the object's base (m); None: h / 2.
         press_time: time from the extra closing to the "after" window (s).
         window: length of the "before" and "after" windows (s).
+        timestep: 0.5 ms. At 1 ms a squeezed stiff object (pads >= 3900 N/m) could fall
+            into a limit cycle, rattling between A and B/C at about 28 Hz with the
+            contacts opening every cycle (|f_res| swinging 0-25 N): the window means, and
+            so S, halved. It started whenever light contact had left 4-6 N of preload (a
+            push across the table, a yaw error); at 0.5 ms and 0.25 ms the same presses
+            held still (force std 0.02 N, S within 3 % of the error-free press).
     """
 
     extra_counts: int = 3
     contact_height: float | None = None
     press_time: float = 0.30
     window: float = 0.20
-    timestep: float | None = 0.001
+    timestep: float | None = 0.0005
 
 
 @dataclass(frozen=True)
@@ -171,8 +177,18 @@ class LiftOptions(GraspOptions):
         grip_settle_time: wait between reaching the grip force and lifting (s).
         impratio, noslip_iterations, condim: physics options during the lift
             (simulation-notes: without them a bar pivots in the grasp), restored after.
-        timestep: 1.5 ms (the sensor every 2nd step): with ``pad_mass`` the hold is as
-            at 0.5 ms (tries, tilt, load), at a third of the cost.
+        timestep: 0.75 ms (the sensor every 4th step). The object surfaces' contact
+            time constant is 4 ms (:data:`tactgp.robot.objects.SURFACE_SOLREF`); at
+            1.5 ms (2.7 steps per time constant) a heavy, stiff, low-friction bar
+            gripped off its CoM chattered on the table: metal_bar (seed 1, grip 2.5 N,
+            A 10 mm off the CoM) had its table normal force jumping between 0 and 7.7 N
+            and the fingertips' force along its length between -1.2 and +1.9 N from
+            the closing on, did not come up, and walked 4.0 mm along its length in
+            that one failed try (8.6 mm over its CoM search, whose estimate, 0.1 mm
+            from the CoM of the moved bar, was 8.4 mm off the CoM where it had lain).
+            At 0.75 ms and 1 ms no lift chattered, the same search needed one try at
+            every lift after the first and ended 0.3 mm from the CoM; 0.75 ms keeps 5
+            steps per time constant.
         solver_tolerance: the constraint solver's tolerance during the lift (MuJoCo's
             default 1e-8 costs ~10 % more and changed no lift measured).
         pad_mass: the objects' pad mass during the lift (kg;
@@ -200,7 +216,7 @@ class LiftOptions(GraspOptions):
     noslip_iterations: int = 20
     condim: int = 4
     grip_settle_time: float = 0.30
-    timestep: float | None = 0.0015
+    timestep: float | None = 0.00075
     solver_tolerance: float | None = 1e-6
     pad_mass: float | None = objects.LIFT_PAD_MASS
 
@@ -522,10 +538,12 @@ def press(
     Light contact overshoots on stiff pads: a count is 0.71 mm, so the last count before
     the threshold can add up to 0.71 mm x the pad stiffness (measured "before" on finger A:
     0.7 N at 500 N/m, 4.2 N at 8000 N/m); the change after N_eps counts is unaffected.
-    The yaw estimate must be good to about 3 degrees: B and C share one position, so a yaw
-    error leaves one of them short of the face (50 mm apart: 2.6 mm at 3 degrees) until the
-    other has turned the object; at 3 degrees the force change was 5 % high, at 4.6
-    degrees the pad bottomed out and the sensors saturated.
+    The pose must be good to a fraction of a degree: B and C share one position, so a yaw
+    error leaves one of them short of the face (50 mm apart: 0.9 mm at 1 degree) while the
+    other pushes on; on soft pads (480-1100 N/m) 1 degree made S 10-50 times too large
+    (the pad bottomed out), on stiff ones 1-3 degrees added 2-6 %. Re-centre by touch
+    first (:func:`tactgp.robot.refine.refine_estimate`; ``TactileRobot.press(...,
+    refine=True)``, which :func:`tactgp.tasks.perceive.measure_stiffness` does).
 
     Args:
         sim: the simulation.

@@ -4,8 +4,10 @@
 UR10, 3-finger gripper with fingertip force sensors, the scene's objects) and offers the
 four exploratory actions of Kaboli et al. (Autonomous Robots 2018): :meth:`probe`
 (Algorithm 1's t_n, :mod:`tactgp.robot.probe`), :meth:`press`, :meth:`slide` and
-:meth:`lift` (§5, :mod:`tactgp.robot.actions`). Each returns raw signals only
-(:class:`ProbeSignals`, :class:`ActionSignals`); the robot knows nothing of GPs.
+:meth:`lift` (§5, :mod:`tactgp.robot.actions`), and :meth:`refine`, the touch that
+re-centres the gripper on an object before a grasping action (:mod:`tactgp.robot.refine`).
+Each returns raw signals only (:class:`ProbeSignals`, :class:`ActionSignals`); the robot
+knows nothing of GPs.
 
 A physics divergence (a MuJoCo warning such as bad accelerations, or NaN/inf in the state)
 is detected by :class:`tactgp.robot.sim.Sim` after every step and raised as
@@ -32,6 +34,7 @@ from tactgp.errors import ConfigError
 from tactgp.robot import actions as actions_mod
 from tactgp.robot import objects as objects_mod
 from tactgp.robot.probe import ProbeConfig, dynamic_probe, geometric_probe
+from tactgp.robot.refine import Refinement, RefineOptions, refine_estimate
 from tactgp.robot.scene import Scene
 from tactgp.robot.sensors import SensorConfig, SensorModel
 from tactgp.robot.signals import ActionSignals, ObjectEstimate, ProbeSignals
@@ -138,15 +141,53 @@ class TactileRobot:
             self.logger.log_action(self.world, signals)
         return signals
 
+    def refine(self, obj: ObjectEstimate, options: RefineOptions | None = None) -> Refinement:
+        """Touch the object's long faces finger by finger and correct its yaw and its
+        centre across the width (:func:`tactgp.robot.refine.refine_estimate`); the
+        refined pose is ``.estimate``."""
+        result = refine_estimate(
+            self.sim, self.world.tool, self.world.hand, self.sensor, obj, options
+        )
+        if self.logger is not None:
+            self.logger.log_action(self.world, result.signals)
+        return result
+
+    def _refined(self, obj: ObjectEstimate, refine: bool | RefineOptions
+                 ) -> tuple[ObjectEstimate, dict]:
+        """The pose to act at, and the events that record a refinement (none if off)."""
+        if refine is False:
+            return obj, {}
+        r = self.refine(obj, refine if isinstance(refine, RefineOptions) else None)
+        e = r.estimate
+        return e, {"refined_estimate": {"centre": np.asarray(e.centre).tolist(),
+                                        "size": np.asarray(e.size).tolist(),
+                                        "yaw": float(e.yaw)},
+                   "yaw_correction": float(r.yaw_correction), "shift": float(r.shift)}
+
     def press(self, obj: ObjectEstimate,
-              options: actions_mod.PressOptions | None = None) -> ActionSignals:
-        """Press the object (stiffness, §5.1.1): light contact, then N_eps more counts."""
-        return self._action("press", obj, options=options)
+              options: actions_mod.PressOptions | None = None,
+              refine: bool | RefineOptions = False) -> ActionSignals:
+        """Press the object (stiffness, §5.1.1): light contact, then N_eps more counts.
+
+        ``refine`` (True or a :class:`RefineOptions`) first re-centres on the object by
+        touch (:meth:`refine`) and presses at the refined pose; the press's events then
+        hold ``refined_estimate`` (centre, size, yaw as lists) and the refinement's
+        ``yaw_correction`` and ``shift``.
+        """
+        target, events = self._refined(obj, refine)
+        signals = self._action("press", target, options=options)
+        signals.events.update(events)
+        return signals
 
     def slide(self, obj: ObjectEstimate,
-              options: actions_mod.SlideOptions | None = None) -> ActionSignals:
-        """Slide the fingertips 30 mm down the object's faces (texture, §5.1.2)."""
-        return self._action("slide", obj, options=options)
+              options: actions_mod.SlideOptions | None = None,
+              refine: bool | RefineOptions = False) -> ActionSignals:
+        """Slide the fingertips 30 mm down the object's faces (texture, §5.1.2);
+        ``refine`` as for :meth:`press`."""
+        target, events = self._refined(obj, refine)
+        signals = self._action("slide", target, options=options)
+        signals.events.update(events)
+        return signals
 
     def lift(self, obj: ObjectEstimate, position: float = 0.0,
              options: actions_mod.LiftOptions | None = None) -> ActionSignals:

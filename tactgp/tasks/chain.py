@@ -201,8 +201,10 @@ def run_chain(cfg: DictConfig, run_dir: Path, *, show_progress: bool = True) -> 
         RobotError: an action failed during the chosen learning samples.
     """
     from tactgp.cli import (
+        exploration_settings,
         explore_scene,
         load_scene,
+        localisation_settings,
         make_robot,
         make_workspace,
         summary_table,
@@ -214,6 +216,8 @@ def run_chain(cfg: DictConfig, run_dir: Path, *, show_progress: bool = True) -> 
     workspace = make_workspace(cfg)
     scene1 = load_scene(cfg, catalogue, workspace)
     check_chain_config(cfg, len(scene1.objects))
+    exploration_settings(cfg)
+    localisation_settings(cfg)
     if cfg.recognise.task == "target_search" and isinstance(cfg.recognise.target, str) and (
             cfg.recognise.target not in [p.name for p in scene1.objects]):
         raise ConfigError(f"recognise.target {cfg.recognise.target!r} is not among the "

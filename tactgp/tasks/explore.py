@@ -35,10 +35,9 @@ from tactgp.config import factory
 from tactgp.errors import ConfigError
 from tactgp.models import IncrementalGPR
 from tactgp.perception.localisation import (
-    bounding_box,
-    cluster_point_cloud,
     clustering_nmi,
     is_localised,
+    localise,
     match_objects,
 )
 from tactgp.robot.signals import ProbeSignals
@@ -321,20 +320,34 @@ def explore(
 def localise_exploration(
     result: ExplorationResult,
     *,
-    bandwidth: float,
+    bandwidth: float | None,
     min_cluster_size: int = 5,
     scene=None,
     catalogue=None,
+    method: str = "tactile",
+    workspace: Workspace | None = None,
+    **options,
 ) -> dict:
     """Localise the objects from the merged tactile point cloud (§4.2) and, where the
     scene is known, score the result against it.
 
+    The localisation sees only what the probes measured: the contacts, each contact's
+    probe direction and the free path of every probe (:func:`probe_free_segments`); the
+    scene is used for scoring alone.
+
     Args:
         result: the exploration's result.
-        bandwidth: mean-shift bandwidth (m).
+        bandwidth: mean-shift bandwidth (m); None: the method's own (tactile 0.08, paper
+            0.12).
         min_cluster_size: clusters with fewer points are noise.
         scene: the true :class:`tactgp.robot.scene.Scene`, for scoring (optional).
         catalogue: the catalogue the scene names its objects from.
+        method: "tactile" or "paper" (:func:`tactgp.perception.localisation.localise`).
+        workspace: where the probes started (for the free paths of probes that met
+            nothing); None: inferred from the probes that made contact.
+        options: further options of :func:`~tactgp.perception.localisation.localise`
+            (``merge_distance``, ``dome_radius``, ``fit_tolerance``, ``free_margin``,
+            ``min_inlier_fraction``).
 
     Returns:
         A JSON-ready dict: ``objects`` (per found object: centre [x, y, z], size
@@ -343,10 +356,12 @@ def localise_exploration(
         scene ``n_true``, ``nmi``, ``localised``.
     """
     cloud = result.tactile_point_cloud
-    labels = (cluster_point_cloud(cloud, bandwidth=bandwidth,
-                                  min_cluster_size=min_cluster_size)
-              if len(cloud) else np.zeros(0, dtype=int))
-    estimates = [bounding_box(cloud[labels == k]) for k in range(int(labels.max(initial=-1)) + 1)]
+    directions = [r.direction for r in result.directions for _ in r.tactile_point_cloud]
+    estimates, labels = (
+        localise(cloud, bandwidth, min_cluster_size, method=method, directions=directions,
+                 free_segments=probe_free_segments(result, workspace), return_labels=True,
+                 **options)
+        if len(cloud) else ([], np.zeros(0, dtype=int)))
     report: dict = {
         "n_points": len(cloud),
         "n_probes": result.n_probes,
@@ -378,6 +393,44 @@ def localise_exploration(
                      if known else None)
     report["localised"] = bool(is_localised(estimates, true_xy, true_yaw, true_size))
     return report
+
+
+def probe_free_segments(result: ExplorationResult, workspace: Workspace | None = None
+                        ) -> np.ndarray:
+    """The free path of every probe: from its start to its contact, or all the way through.
+
+    The fingertip's leading point never enters an object, so these segments are free
+    space (used by the localisation to tell objects apart). A probe's start is its contact
+    less its depth along the direction; for probes that met nothing it is taken from
+    ``workspace``, or, without one, from the start plane of the direction's contact probes
+    (a direction with no contact at all then contributes nothing).
+
+    Returns:
+        `m x 2 x 3` (start, end) per probe (m).
+    """
+    segments = []
+    for r in result.directions:
+        d = Workspace.direction_vector(r.direction)
+        axis = int(np.argmax(np.abs(d)))
+        contacts = np.asarray(r.contacts, dtype=float).reshape(-1, 3)
+        depths = np.asarray(r.depths, dtype=float)
+        hit = np.all(np.isfinite(contacts), axis=1)
+        plane = None
+        if workspace is None and hit.any():
+            plane = float((contacts[hit] - depths[hit, None] * d)[0, axis])
+        for c, depth, p, h in zip(r.order, depths, contacts, hit):
+            if h:
+                start = p - depth * d
+            elif workspace is not None:
+                start = workspace.start_point(r.direction, r.candidates[c])
+            elif plane is not None:
+                other = 1 - axis if axis < 2 else 0
+                start = np.zeros(3)
+                start[axis], start[other], start[2] = plane, *r.candidates[c]
+            else:
+                continue
+            segments.append((start, start + depth * d))
+    return np.asarray(segments, dtype=float).reshape(-1, 2, 3)
 
 
 def write_exploration(run_dir, result: ExplorationResult, report: dict) -> None:

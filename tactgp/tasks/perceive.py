@@ -5,12 +5,17 @@ Each procedure takes a :class:`~tactgp.robot.robot.TactileRobot` and the object'
 localisation gives it (:class:`~tactgp.robot.signals.ObjectEstimate`), runs the action(s)
 and returns the feature together with the raw signals it came from:
 
-- :func:`measure_stiffness`: one press, S = the mean force change over the fingers in
-  contact (:func:`tactgp.perception.stiffness.stiffness_feature`);
-- :func:`measure_texture`: one slide, the paper's 15-number descriptor and/or the
-  extended 21-number one (:func:`tactgp.perception.texture.slide_texture`);
-- :func:`measure_com`: the binary search for the centre of mass along the length
-  (:func:`tactgp.perception.com.com_search`), one lift per step, and eta = l_s / l_l.
+- :func:`measure_stiffness`: a touch that re-centres the gripper on the object
+  (:mod:`tactgp.robot.refine`), then one press, S = the mean force change over the
+  fingers in contact (:func:`tactgp.perception.stiffness.stiffness_feature`);
+- :func:`measure_texture`: the same touch, then one slide, the paper's 15-number
+  descriptor and/or the extended 21-number one
+  (:func:`tactgp.perception.texture.slide_texture`);
+- :func:`measure_com`: the same touch once, then the binary search for the centre of mass
+  along the length (:func:`tactgp.perception.com.com_search`), one lift per step, at the
+  refined pose, and eta = l_s / l_l. The refinement corrects the yaw and the centre
+  across the width and keeps the centre along the length, so the search's frame is the
+  refined estimate's (:attr:`ComMeasurement.frame`).
 
 The CoM search's first interval is the estimated length minus, at each end, the margin
 that keeps B and C on the object (B and C sit ``BC_HALF_SPACING`` = 25 mm either side of
@@ -34,6 +39,19 @@ mm from the CoM (B and C loading together as the object leaves the table), so wi
 gamma = 0.9 searches stop early and their error grows (E2 records with gamma = 1 and
 applies 0.9 afterwards).
 
+What is left of the error is mostly the object moving on the table, not a wrong decision:
+the search measures the CoM of the object where it lies, but reports it in the frame of
+the estimate made before the search, and a try that fails (the object pivots in the grasp
+or stays on the table) puts the object down a little elsewhere. Measured from the true
+pose (the 10 objects of tests/tasks/test_perceive.py, their seeds, lifts at 0.75 ms,
+:attr:`LiftOptions.timestep`): the objects ended -3.0 to +3.4 mm from where they had
+lain along their length; 8 searches ended within 0.4 mm of the CoM of the object where
+it lay at the end, the other two 0.7 and 1.0 mm from it. foam_brick_weighted moved
++3.4 mm in the first lift's two failed tries (it hung 3-16 degrees tilted from a 0.5 and
+a 1.0 N grip and was put down tilted): error +3.1 mm, eta +0.043. At the earlier 1.5 ms,
+failed tries moved metal_bar 8.6 mm (chatter: :attr:`LiftOptions.timestep`) and
+rubber_grip_bar 5.3 mm.
+
 Units: SI (metres, newtons, seconds).
 """
 
@@ -50,6 +68,7 @@ from tactgp.perception.stiffness import press_force_changes
 from tactgp.perception.texture import slide_texture
 from tactgp.robot import gripper as gr
 from tactgp.robot.actions import LiftOptions, PressOptions, SlideOptions
+from tactgp.robot.refine import RefineOptions
 from tactgp.robot.robot import TactileRobot
 from tactgp.robot.signals import ActionSignals, ObjectEstimate
 
@@ -108,6 +127,8 @@ class ComMeasurement:
         signals: one :class:`ActionSignals` per lift, in order.
         grip_forces: the grip that held at each lift (N per fingertip).
         tries: grasps each lift needed.
+        frame: the pose the search ran in (the refined estimate, or the one given):
+            ``estimate`` is along its yaw direction from its centre.
     """
 
     eta: float
@@ -120,10 +141,14 @@ class ComMeasurement:
     signals: list[ActionSignals] = field(default_factory=list)
     grip_forces: list[float] = field(default_factory=list)
     tries: list[int] = field(default_factory=list)
+    frame: ObjectEstimate | None = None
 
 
 def measure_stiffness(
-    robot: TactileRobot, estimate: ObjectEstimate, options: PressOptions | None = None
+    robot: TactileRobot,
+    estimate: ObjectEstimate,
+    options: PressOptions | None = None,
+    refine: bool | RefineOptions = True,
 ) -> StiffnessMeasurement:
     """Press the object once and compute S (§5.1.1).
 
@@ -131,6 +156,10 @@ def measure_stiffness(
         robot: the robot, its scene holding the object.
         estimate: the object's estimated pose and size.
         options: press settings (N_eps, contact threshold, windows).
+        refine: re-centre on the object by touch before pressing
+            (:meth:`TactileRobot.refine`; True, False or a :class:`RefineOptions`).
+            Without it a yaw error of 1 degree makes a soft pad's S 10-50 times too large
+            (B or C short of the face while the other bottoms the pad out).
 
     Returns:
         S, the per-finger force changes and the raw signals.
@@ -139,7 +168,7 @@ def measure_stiffness(
         RobotError: if the press cannot be made (object not met, too wide).
         InvalidInputError: if no finger was in contact before pressing.
     """
-    signals = robot.press(estimate, options)
+    signals = robot.press(estimate, options, refine=refine)
     changes = press_force_changes(signals)
     return StiffnessMeasurement(float(np.mean(list(changes.values()))), changes, signals)
 
@@ -149,6 +178,7 @@ def measure_texture(
     estimate: ObjectEstimate,
     descriptor: Literal["paper", "extended", "both"] = "both",
     options: SlideOptions | None = None,
+    refine: bool | RefineOptions = True,
 ) -> TextureMeasurement:
     """Slide the fingertips along the object once and compute its texture descriptor(s)
     (§5.1.2).
@@ -159,6 +189,8 @@ def measure_texture(
         descriptor: "paper" (15 numbers), "extended" (21: the paper's plus friction ratio
             and dominant spatial frequency per finger) or "both".
         options: slide settings (distance, speed).
+        refine: re-centre on the object by touch before sliding (as
+            :func:`measure_stiffness`).
 
     Returns:
         The descriptor(s) asked for and the raw signals.
@@ -171,7 +203,7 @@ def measure_texture(
         raise InvalidInputError(
             f"descriptor must be one of {TEXTURE_DESCRIPTORS}, got {descriptor!r}"
         )
-    signals = robot.slide(estimate, options)
+    signals = robot.slide(estimate, options, refine=refine)
     paper = slide_texture(signals, "paper") if descriptor in ("paper", "both") else None
     extended = slide_texture(signals, "extended") if descriptor in ("extended", "both") else None
     return TextureMeasurement(paper, extended, signals)
@@ -186,6 +218,7 @@ def measure_com(
     max_lifts: int = 20,
     options: LiftOptions | None = None,
     reuse_grip: bool = True,
+    refine: bool | RefineOptions = True,
 ) -> ComMeasurement:
     """Find the centre of mass along the length by a binary search of lifts (§5.1.3).
 
@@ -200,6 +233,8 @@ def measure_com(
         max_lifts: the most lifts of one search.
         options: lift settings; their ``grip_force`` is the first lift's starting grip.
         reuse_grip: start every later lift at the grip that held the previous one.
+        refine: re-centre on the object by touch once before the first lift (as
+            :func:`measure_stiffness`); every lift then uses the refined pose.
 
     Returns:
         eta, the estimate, the positions and every lift's signals.
@@ -218,6 +253,9 @@ def measure_com(
             f"must exceed twice the {LIFT_MARGIN * 1e3:.0f} mm margin"
         )
     opts = options if options is not None else LiftOptions()
+    if refine is not False:
+        estimate = robot.refine(
+            estimate, refine if isinstance(refine, RefineOptions) else None).estimate
     signals: list[ActionSignals] = []
     grips: list[float] = []
     tries: list[int] = []
@@ -245,6 +283,7 @@ def measure_com(
         signals=signals,
         grip_forces=grips,
         tries=tries,
+        frame=estimate,
     )
 
 

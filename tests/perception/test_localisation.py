@@ -521,3 +521,130 @@ def test_bad_input_names_the_value(call, words):
     message = str(info.value)
     for word in words:
         assert word in message, message
+
+
+# --- the tactile method: probe directions, free paths, face-fitted boxes -----------------
+
+
+def tactile_scan(boxes: np.ndarray, seed: int = 0, noise: float = 0.001):
+    """Contacts, their probe directions, owners and every probe's free path (start, end)."""
+    rng = np.random.default_rng(seed)
+    planes = {"X+": ((0.0, None), (1.0, 0.0), GRID_Y, WS_X),
+              "Y-": ((None, WS_Y), (0.0, -1.0), GRID_X, WS_Y),
+              "X-": ((WS_X, None), (-1.0, 0.0), GRID_Y, WS_X),
+              "Y+": ((None, 0.0), (0.0, 1.0), GRID_X, WS_Y)}
+    pts, names, owners, free = [], [], [], []
+    for name, (start, direction, lateral, width) in planes.items():
+        direction = np.array(direction)
+        origins = np.array([[start[0] if start[0] is not None else u,
+                             start[1] if start[1] is not None else u] for u in lateral])
+        for z in LEVELS:
+            t = np.stack([probe_contacts(origins, direction, z, b) for b in boxes])
+            hit = t.min(0) <= width
+            ends = origins + np.minimum(t.min(0), width)[:, None] * direction
+            zs = np.full(len(origins), z)
+            free.extend(np.stack([np.column_stack([origins, zs]),
+                                  np.column_stack([ends, zs])], axis=1))
+            xy = ends[hit] + rng.normal(0.0, noise, (int(hit.sum()), 2))
+            pts.append(np.column_stack([xy, np.full(len(xy), z)]))
+            names += [name] * int(hit.sum())
+            owners.append(t.argmin(0)[hit])
+    return np.vstack(pts), np.array(names), np.concatenate(owners), np.array(free)
+
+
+def two_boxes_apart(gap: float, yaw_a: float, yaw_b: float) -> np.ndarray:
+    a = np.array([0.25, 0.5, 0.22, 0.05, 0.06, yaw_a])
+    b = np.array([0.25, 0.5, 0.18, 0.06, 0.08, yaw_b])
+    for dx in np.arange(0.05, 0.4, 0.0005):
+        b[0] = a[0] + dx
+        if footprint_gap(corners(a), corners(b)) >= gap:
+            break
+    return np.array([a, b])
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_tactile_two_boxes_20_mm_apart(seed):
+    boxes = two_boxes_apart(0.020, 1.5, 0.2)
+    pts, names, _, free = tactile_scan(boxes, seed)
+    est = loc.localise(pts, directions=names, free_segments=free)
+    assert len(est) == 2
+    err = loc.localisation_errors(est, boxes[:, :2], boxes[:, 5], boxes[:, 2:5])
+    assert np.all(err.centre < 0.005), err.centre
+    assert np.all(np.degrees(err.yaw) < 3.0), np.degrees(err.yaw)
+    # No grazing-dome inflation: l and d within 3 mm (the paper's box is wider).
+    assert np.all(np.abs(err.size[:, :2]) < 0.003), err.size
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_tactile_five_boxes_with_hidden_faces(seed):
+    pts, names, _, free = tactile_scan(SCENE_5, seed)
+    est = loc.localise(pts, directions=names, free_segments=free)
+    assert len(est) == 5
+    assert loc.is_localised(est, SCENE_5[:, :2], SCENE_5[:, 5], SCENE_5[:, 2:5])
+    err = loc.localisation_errors(est, SCENE_5[:, :2], SCENE_5[:, 5], SCENE_5[:, 2:5])
+    assert np.all(np.degrees(err.yaw) < 2.0), np.degrees(err.yaw)
+
+
+def test_face_fit_keeps_yaw_with_a_face_hidden():
+    # A bar 30 mm from a bigger parallel box that hides its east face from X- probes.
+    yaw = math.pi / 2 + 0.15
+    boxes = np.array([[0.30, 0.50, 0.20, 0.05, 0.06, yaw], [0.40, 0.50, 0.26, 0.09, 0.09, yaw]])
+    pts, names, owners, _ = tactile_scan(boxes, 0)
+    mine = owners == 0
+    assert not np.any(names[mine] == "X-")  # the face is indeed hidden
+    fit = loc.fit_box_faces(pts[mine], names[mine])
+    assert yaw_distance(fit.yaw, yaw) < math.radians(1.0)
+    assert np.linalg.norm(fit.centre - boxes[0, :2]) < 0.003
+    assert fit.length == pytest.approx(0.20, abs=0.003)
+    assert fit.width == pytest.approx(0.05, abs=0.003)
+
+
+def test_face_fit_ignores_a_missing_corner():
+    # Contacts on a rectangle's faces, each labelled with a direction that sees it; one
+    # corner's contacts removed: the face fit still finds the rectangle.
+    l, d, yaw = 0.20, 0.06, 0.5
+    u, v = np.array([math.cos(yaw), math.sin(yaw)]), np.array([-math.sin(yaw), math.cos(yaw)])
+    centre = np.array([0.3, 0.5])
+    pts, dirs = [], []
+    for s_u in np.linspace(-l / 2, l / 2, 11):
+        for sign, name in ((1, "Y-"), (-1, "Y+")):  # faces with normals +v, -v
+            pts.append(centre + s_u * u + sign * d / 2 * v)
+            dirs.append(name)
+    for s_v in np.linspace(-d / 2, d / 2, 4):
+        for sign, name in ((1, "X-"), (-1, "X+")):  # faces with normals +u, -u
+            pts.append(centre + sign * l / 2 * u + s_v * v)
+            dirs.append(name)
+    pts, dirs = np.array(pts), np.array(dirs)
+    keep = ((pts - centre) @ u < l / 2 - 0.05) | ((pts - centre) @ v < 0)
+    fit = loc.fit_box_faces(pts[keep], dirs[keep], dome_radius=0.0)
+    assert yaw_distance(fit.yaw, yaw) < math.radians(0.2)
+    assert np.linalg.norm(fit.centre - centre) < 1e-3
+    assert fit.length == pytest.approx(l, abs=1e-3)
+
+
+def test_free_space_violations_count_paths_through_the_box():
+    fit = loc.fit_box_faces(rectangle_boundary((0.3, 0.5), 0.2, 0.1, 0.0, 9),
+                            np.array(["X+"] * 36), dome_radius=0.0)
+    segments = np.array([
+        [[0.0, 0.50, 0.03], [0.64, 0.50, 0.03]],  # straight through
+        [[0.0, 0.50, 0.03], [0.20, 0.50, 0.03]],  # stops at the face
+        [[0.0, 0.60, 0.03], [0.64, 0.60, 0.03]],  # passes beside
+        [[0.0, 0.50, 0.09], [0.64, 0.50, 0.09]],  # passes above the highest contact
+    ])
+    assert loc.free_space_violations(fit, segments, top=0.06) == 1
+
+
+def test_paper_method_is_mean_shift_then_minimum_area_boxes():
+    pts, names, _, free = tactile_scan(SCENE, 0)
+    labels = loc.cluster_point_cloud(pts, loc.DEFAULT_BANDWIDTH)
+    paper, paper_labels = loc.localise(pts, method="paper", directions=names,
+                                       return_labels=True)
+    np.testing.assert_array_equal(paper_labels, labels)
+    for k, e in enumerate(paper):
+        ref = loc.bounding_box(pts[labels == k])
+        np.testing.assert_allclose(e.centre, ref.centre)
+        assert e.yaw == pytest.approx(ref.yaw)
+    with pytest.raises(InvalidInputError, match="method"):
+        loc.localise(pts, method="kmeans")
+    with pytest.raises(InvalidInputError, match="directions"):
+        loc.localise(pts, directions=["up"] * len(pts), free_segments=free)

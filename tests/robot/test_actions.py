@@ -189,8 +189,8 @@ def test_lift_fails_clearly_after_max_tries_and_restores_options():
 
 @pytest.mark.parametrize("kind", ["press", "slide", "lift"])
 def test_actions_step_at_their_own_timestep_and_restore_the_model(kind):
-    """press and slide at 1 ms, lift at 1.5 ms (the sensor stays at 333.33 Hz); the
-    model's 0.5 ms, solver options and pad masses are back afterwards."""
+    """press at 0.5 ms, slide at 1 ms, lift at 0.75 ms (the sensor stays at 333.33 Hz);
+    the model's 0.5 ms, solver options and pad masses are back afterwards."""
     w = build_hand_world()
     m = w.sim.model
     before = (m.opt.timestep, m.opt.tolerance, m.opt.impratio, m.body_mass.copy())
@@ -203,7 +203,7 @@ def test_actions_step_at_their_own_timestep_and_restore_the_model(kind):
 
     w.sim.step = recording_step
     sig = _run(kind, w, seed=1)
-    assert set(seen) == {0.0015 if kind == "lift" else 0.001}
+    assert set(seen) == {{"press": 0.0005, "slide": 0.001, "lift": 0.00075}[kind]}
     np.testing.assert_allclose(np.diff(sig.time), 0.003, atol=1e-9)
     assert (m.opt.timestep, m.opt.tolerance, m.opt.impratio) == before[:3]
     np.testing.assert_array_equal(m.body_mass, before[3])

@@ -28,12 +28,13 @@ from tactgp.tasks.perceive import (
 #: Where the objects are placed: near the middle of the table, length along +Y.
 PLACE = (0.32, 0.50)
 YAW = np.pi / 2
-#: The localisation error of the stiffness repeatability test, E2's (configs/experiment/
-#: e2.yaml, docs/results/e2/README.md): Gaussian, truncated at twice the std; 2 mm along
-#: the length, 0.5 mm across the width, 0.25 degree of yaw.
+#: The localisation error of the stiffness repeatability tests: Gaussian, truncated at
+#: twice the std; 2 mm along the length, 1.5 mm across the width, 1.5 degrees of yaw (up
+#: to 4 mm, 3 mm, 3 degrees). measure_stiffness re-centres by touch before pressing
+#: (tactgp.robot.refine); without it 1 degree of yaw made soft pads read 10-50 x.
 ALONG_ERROR = 0.002
-ACROSS_ERROR = 0.0005
-YAW_ERROR = np.radians(0.25)
+ACROSS_ERROR = 0.0015
+YAW_ERROR = np.radians(1.5)
 #: One object per stiffness group: foam, rubber, plastic, wood, hard.
 GROUP_OBJECTS = ("foam_block", "rubber_block", "plastic_box", "wood_block", "glass_block")
 #: CoM offsets across the catalogue's range: 0, +30, -30 mm in the default run ...
@@ -105,7 +106,8 @@ def test_com_search_margin_matches_the_lift() -> None:
 
 def _stiffness_runs(names, repeats: int, localisation_error: bool) -> dict[str, np.ndarray]:
     """S of ``repeats`` presses per object, each with its own placement (centre within
-    +-20 mm, yaw within +-10 degrees) and noise seed, and, if asked, E2's estimate error."""
+    +-20 mm, yaw within +-10 degrees) and noise seed, and, if asked, the estimate error
+    ALONG/ACROSS/YAW_ERROR; every press re-centres by touch first."""
     out = {}
     for k, name in enumerate(names):
         values = []
@@ -135,22 +137,24 @@ def test_stiffness_orders_one_object_per_group() -> None:
     _check_stiffness(_stiffness_runs(GROUP_OBJECTS, 3, localisation_error=False))
 
 
-def test_stiffness_is_repeatable_under_the_e2_localisation_error() -> None:
-    """The same with E2's estimate error (2 mm along, 0.5 mm across, 0.25 degree). These
-    draws pass; in E2's 400 presses 26 were off their object's median by > 20 %, all on
-    pads >= 3900 N/m or rubber_grip_bar (docs/results/e2/report.md)."""
+def test_stiffness_is_repeatable_under_the_localisation_error() -> None:
+    """The same with the estimate 2 mm along, 1.5 mm across, 1.5 degrees off (std; up to
+    4 mm, 3 mm, 3 degrees). Before the touch refinement and the press's 0.5 ms timestep,
+    E2 had 26 of 400 presses off their median by > 20 % at a third of these errors."""
     _check_stiffness(_stiffness_runs(GROUP_OBJECTS, 3, localisation_error=True))
 
 
 @pytest.mark.slow
 def test_stiffness_orders_the_catalogue() -> None:
-    """All 20 objects, 3 presses each (exact estimate, own placement and noise): CV < 5 %
-    each; groups strictly ordered, and the
-    rank correlation with the pad stiffness above 0.95 (within a group pads differ by
-    2-5 %, about the spread of the contact itself)."""
+    """All 20 objects, 4 presses each under the localisation error (own placement and
+    noise): CV < 5 % each; groups strictly ordered, and the rank correlation with the pad
+    stiffness above 0.95. Not strictly within a group: pads there differ by 2.5-5 %, and a
+    ridged or knurled pad reads 3.5-6.5 % high on pads >= 3900 N/m, because the dome then
+    rests on 2-4 ridge contacts instead of one and MuJoCo's soft contact, in series with
+    the pad (0.5 mm of penetration at 15 N on one contact), is that much stiffer."""
     from scipy.stats import spearmanr
 
-    runs = _stiffness_runs(list(CATALOGUE), 3, localisation_error=False)
+    runs = _stiffness_runs(list(CATALOGUE), 4, localisation_error=True)
     for name, s in runs.items():
         assert s.std() / s.mean() < 0.05, (name, s)
     groups: dict[float, list[float]] = {}
