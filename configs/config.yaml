@@ -27,6 +27,11 @@ scene:
 robot:
   sensor_noise: 0.02    # N, Gaussian, per axis
   seed: ${seed}
+  # The touch that re-centres the gripper on an object before each grasping action
+  # (tactgp/robot/refine.py) refuses larger corrections: its touches were then not on
+  # the object's long faces. 15 degrees: the localisation criterion's yaw tolerance.
+  refine_max_yaw_deg: 15.0
+  refine_max_shift: 0.015   # m, across the width
 
 # Active exploration (Algorithm 1, method.md section 1).
 explore:

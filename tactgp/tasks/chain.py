@@ -48,6 +48,7 @@ from tactgp.acquisition.learning import DEFAULT_PROPERTY_NAMES
 from tactgp.errors import ConfigError, RobotError
 from tactgp.logging import RobotLogger
 from tactgp.robot.objects import load_catalogue
+from tactgp.robot.refine import RefineOptions
 from tactgp.robot.robot import TactileRobot
 from tactgp.robot.scene import Scene, generate_scene
 from tactgp.robot.signals import ObjectEstimate
@@ -79,13 +80,15 @@ def robot_sampler(
     *,
     texture_descriptor: str = "extended",
     com_gamma: float = 0.9,
+    refine: RefineOptions | bool = True,
     on_sample: Callable[[int, str, np.ndarray, float], None] | None = None,
 ) -> Callable[[int, str], np.ndarray]:
     """``sample(object index, property)`` executing the property's action on the robot.
 
     Properties: stiffness (one press, S), texture (one slide, the chosen descriptor), com
-    (one CoM search, eta). ``on_sample(i, property, features, seconds)`` is called after
-    each.
+    (one CoM search, eta); each first re-centres the gripper on the object by touch
+    (``refine``: options of :func:`tactgp.robot.refine.refine_estimate`).
+    ``on_sample(i, property, features, seconds)`` is called after each.
 
     Raises:
         RobotError: the action failed (from the robot).
@@ -98,12 +101,12 @@ def robot_sampler(
         est = estimates[i]
         start = time.perf_counter()
         if prop == "stiffness":
-            x = np.array([measure_stiffness(robot, est).stiffness])
+            x = np.array([measure_stiffness(robot, est, refine=refine).stiffness])
         elif prop == "texture":
-            t = measure_texture(robot, est, descriptor=texture_descriptor)
+            t = measure_texture(robot, est, descriptor=texture_descriptor, refine=refine)
             x = t.paper if texture_descriptor == "paper" else t.extended
         elif prop == "com":
-            x = np.array([measure_com(robot, est, gamma=com_gamma).eta])
+            x = np.array([measure_com(robot, est, gamma=com_gamma, refine=refine).eta])
         else:
             raise ConfigError(f"unknown property {prop!r}; properties are "
                               f"{DEFAULT_PROPERTY_NAMES}")
@@ -167,6 +170,17 @@ def check_chain_config(cfg: DictConfig, n_objects: int | None = None) -> None:
         if isinstance(k, bool) or not isinstance(k, int) or not 0 <= k < n:
             raise ConfigError(f"recognise.n_unknown must be an integer in [0, {n - 1}] "
                               f"(objects replaced by never-learned ones), got {k!r}")
+
+
+def refine_options(cfg: DictConfig) -> RefineOptions:
+    """The touch refinement's limits from ``robot.refine_max_yaw_deg`` and
+    ``robot.refine_max_shift``: corrections up to the localisation criterion's 15 degrees
+    are accepted here (a localised object may be that far off; the refinement's own
+    default, 10 degrees, covers E2's errors)."""
+    import math
+
+    return RefineOptions(max_yaw_correction=math.radians(float(cfg.robot.refine_max_yaw_deg)),
+                         max_shift=float(cfg.robot.refine_max_shift))
 
 
 def _check_target(target: object, learned: Sequence[str], kept: Sequence[str]) -> int:
@@ -303,7 +317,8 @@ def _learn(cfg, robot, estimates, names, props, logger, show, n_true):
                    f"{' ...' if x.size > 3 else ''}  {seconds:.1f} s")
 
     sample = robot_sampler(robot, estimates, texture_descriptor=str(lc.texture_descriptor),
-                           com_gamma=float(lc.com_gamma), on_sample=on_sample)
+                           com_gamma=float(lc.com_gamma), refine=refine_options(cfg),
+                           on_sample=on_sample)
     _log(show, f"[2/4] learning the objects actively: one-shot start, then "
                f"{cfg.acquisition.learning._target_.rsplit('.', 1)[-1]} up to "
                f"{lc.budget} samples in all")
@@ -389,7 +404,8 @@ def _recognise(cfg, robot, estimates, report, scene, learning, learned, unknown,
                    f"{' ...' if x.size > 3 else ''}  {seconds:.1f} s")
 
     sample = robot_sampler(robot, estimates, texture_descriptor=str(cfg.learn.texture_descriptor),
-                           com_gamma=float(cfg.learn.com_gamma), on_sample=on_sample)
+                           com_gamma=float(cfg.learn.com_gamma), refine=refine_options(cfg),
+                           on_sample=on_sample)
     what = ("discriminating" if target is None
             else f"searching for the target {learned[target]!r}")
     selector = cfg.acquisition.action._target_.rsplit('.', 1)[-1]
