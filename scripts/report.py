@@ -105,35 +105,36 @@ def overview(results: Path = RESULTS) -> list[str]:
             lines.append(f"| E1 | scenarios localised (active) | "
                          f"{nmi['perfect'] + nmi['imperfect_localised']} / {nmi['n']} | "
                          "25 / 30 |")
-    e2 = results / "e2" / "accuracy.csv"
-    if e2.is_file():
-        for r in _rows(e2):
-            lines.append(f"| E2 | cross-validated accuracy, {r['title']} | "
-                         f"{_pct(r['accuracy_mean'])} | - |")
-    e3 = results / "e3" / "summary.csv"
-    if e3.is_file():
-        paper = {"atol": "> 81%", "random": "about 71%", "uniform": "about 71%"}
-        for r in _rows(e3):
-            if r["mode"] == "all":
-                lines.append(f"| E3 | accuracy after 20 / 45 samples, {r['strategy']} | "
-                             f"{_pct(r['at_20'])} / {_pct(r['at_45'])} | "
-                             f"{paper.get(r['strategy'], '-')} at 20 |")
-    e4 = results / "e4" / "summary.csv"
-    if e4.is_file():
-        paper = {"cmum": "99.9%", "eer": "92.4%", "random": "93.2%"}
-        for r in _rows(e4):
-            lines.append(f"| E4 | decision accuracy ({r['update']} update), {r['selector']}; "
-                         f"mean steps | {_pct(r['accuracy'])}; {float(r['mean_steps']):.2f} | "
-                         f"{paper.get(r['selector'], '-')} |")
-    e5 = results / "e5" / "summary.csv"
-    if e5.is_file():
-        paper = {"cmum": "99% / 97%", "eer": "87% / 92%", "random": "90% / 94%"}
-        for r in _rows(e5):
-            lines.append(f"| E5 | target found / non-targets left ({r['update']} update), "
-                         f"{r['selector']} | {_pct(r['target_accuracy'])} / "
-                         f"{_pct(r['non_target_accuracy'])} | {paper.get(r['selector'], '-')} |")
+    for exp, file, keep, measure, value, paper in _SUMMARY_ROWS:
+        path = results / exp / file
+        if path.is_file():
+            lines += [f"| {exp.upper()} | {measure(r)} | {value(r)} | {paper(r)} |"
+                      for r in _rows(path) if keep(r)]
     return lines
 
+
+_E3_PAPER = {"atol": "> 81%", "random": "about 71%", "uniform": "about 71%"}
+_E4_PAPER = {"cmum": "99.9%", "eer": "92.4%", "random": "93.2%"}
+_E5_PAPER = {"cmum": "99% / 97%", "eer": "87% / 92%", "random": "90% / 94%"}
+#: The overview's rows from summary CSVs: (experiment, file, which rows, the measure,
+#: tactgp's value, the paper's).
+_SUMMARY_ROWS = (
+    ("e2", "accuracy.csv", lambda r: True,
+     lambda r: f"cross-validated accuracy, {r['title']}",
+     lambda r: _pct(r["accuracy_mean"]), lambda r: "-"),
+    ("e3", "summary.csv", lambda r: r["mode"] == "all",
+     lambda r: f"accuracy after 20 / 45 samples, {r['strategy']}",
+     lambda r: f"{_pct(r['at_20'])} / {_pct(r['at_45'])}",
+     lambda r: f"{_E3_PAPER.get(r['strategy'], '-')} at 20"),
+    ("e4", "summary.csv", lambda r: True,
+     lambda r: f"decision accuracy ({r['update']} update), {r['selector']}; mean steps",
+     lambda r: f"{_pct(r['accuracy'])}; {float(r['mean_steps']):.2f}",
+     lambda r: _E4_PAPER.get(r["selector"], "-")),
+    ("e5", "summary.csv", lambda r: True,
+     lambda r: f"target found / non-targets left ({r['update']} update), {r['selector']}",
+     lambda r: f"{_pct(r['target_accuracy'])} / {_pct(r['non_target_accuracy'])}",
+     lambda r: _E5_PAPER.get(r["selector"], "-")),
+)
 
 _HEADING = re.compile(r"^(#+)(\s)", re.M)
 _LINK = re.compile(r"(\]\()(?!https?:|/|#)([^)]+)(\))")
