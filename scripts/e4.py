@@ -9,11 +9,16 @@ discriminate`: select-execute-update until MAP > 0.9 or 7 actions) with each act
 selector: CMUM, EER and random. Each trial replays its own seeded sequence of recorded
 outcomes, the same for every selector and belief update (common random numbers).
 
+First, per group, a re-arranged workspace of its 5 objects is explored and localised on
+the simulated robot (:mod:`_layouts`, ``e4.localise``): an object localisation missed (not
+matched within 30 mm and 15 degrees) is a wrong decision in every trial, with every
+selector, and is counted separately (``not_localised``).
+
 Replayed, not re-simulated: an observation is a recorded outcome of the simulated robot
 (by default from the E2 test set, which no model was trained on; ``e4.observations=pool``
-takes the training pool instead). The paper explores and localises a re-arranged
-workspace first; localisation is not part of this run (the recordings carry E2's
-localisation error, and no object is missed), so no decision fails for localisation.
+takes the training pool instead); the recordings carry E2's localisation error, which the
+actions' touch refinement corrects on the robot (tactgp/robot/refine.py), so a localised
+object is observed as E2 observed it.
 
 Both belief updates are run: ``corrected`` (``p(z | o) ∝ p(o | z) / p_train(o)``, the
 spec's default) and ``paper`` (the classifier's output used directly).
@@ -49,6 +54,7 @@ from omegaconf import OmegaConf  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import e3  # noqa: E402
+from _layouts import ensure_layouts  # noqa: E402
 from _pool import (  # noqa: E402
     PoolSampler,
     check_run_settings,
@@ -117,6 +123,34 @@ def observation_table(settings: dict[str, Any]):
 # --- one group ----------------------------------------------------------------------------
 
 
+def layout_seed(settings: dict[str, Any], group: int, trial: int = 0) -> int:
+    """The seed of a group's (E5: a trial's) re-arranged layout."""
+    return derive_seed(settings["e3"]["seed"], EXPERIMENT, 1000, group, trial) % 2**31
+
+
+def layout_jobs(settings: dict[str, Any]) -> list[tuple[str, list[str], int]]:
+    """Per group: (key, its objects' names, the layout's seed)."""
+    table = observation_table(settings)
+    groups = e3.group_labels(settings["e3"], table.labels)
+    return [(f"g{g:02d}", [table.object_names[v] for v in groups[g]], layout_seed(settings, g))
+            for g in range(int(settings["e3"]["groups"]))]
+
+
+def localised_objects(settings: dict[str, Any], key: str) -> dict[str, bool] | None:
+    """Which objects the layout ``key`` localised (None with ``localise`` off)."""
+    if not settings.get("localise", False):
+        return None
+    rec = json.loads((Path(settings["layouts_dir"]) / f"{key}.json").read_text())
+    return {n: bool(o["localised"]) for n, o in rec["objects"].items()}
+
+
+def missed_row(**fields: Any) -> dict[str, Any]:
+    """A decision that failed because localisation missed the object."""
+    return {**fields, "decision": None, "correct": False, "steps": 0,
+            "stopped_by": "not_localised", "actions": [], "map": float("nan"),
+            "replayed": [], "localised": False}
+
+
 def job_path(settings: dict[str, Any], group: int) -> Path:
     """``out_dir/jobs/g<group>.json``."""
     return Path(settings["out_dir"]) / "jobs" / f"g{group:02d}.json"
@@ -132,11 +166,17 @@ def run_group(settings: dict[str, Any], group: int) -> dict[str, Any]:
     model = ObservationModel.from_learning(
         result, [table.object_names[v] for v in labels])
     rows = []
+    localised = localised_objects(settings, f"g{group:02d}")
     for obj in range(len(labels)):
+        found = localised is None or localised[table.object_names[labels[obj]]]
         for trial in range(int(settings["trials"])):
             seed = trial_seed(settings, group, obj, trial)
             for update, correction in settings["belief_updates"].items():
                 for selector in settings["selectors"]:
+                    if not found:
+                        rows.append(missed_row(object=obj, label=labels[obj], trial=trial,
+                                               update=update, selector=selector))
+                        continue
                     # The same seed: every selector replays the same recordings in order.
                     sampler = PoolSampler(table, labels, seed)
                     out = discriminate(
@@ -151,7 +191,7 @@ def run_group(settings: dict[str, Any], group: int) -> dict[str, Any]:
                         "correct": out.decision == obj, "steps": out.steps,
                         "stopped_by": out.stopped_by, "actions": out.actions,
                         "map": float(out.beliefs[-1].max()),
-                        "replayed": [d[2] for d in sampler.drawn],
+                        "replayed": [d[2] for d in sampler.drawn], "localised": True,
                     })
     record = {"group": group, "labels": labels,
               "objects": [table.object_names[v] for v in labels],
@@ -171,18 +211,24 @@ def safe_group(runner, settings: dict[str, Any], group: int) -> dict[str, Any]:
         return {"group": group, "error": f"{type(exc).__name__}: {exc}"}
 
 
-def run_all(settings: dict[str, Any], runner=None) -> dict[str, Any]:
+def run_all(settings: dict[str, Any], runner=None, layouts=None) -> dict[str, Any]:
     """Run every group whose result file is missing, on ``workers`` processes.
 
     Args:
         settings: This experiment's settings.
         runner: ``runner(settings, group)`` -> the group's record (default
             :func:`run_group`; E5 passes its own).
+        layouts: ``layouts(settings)`` -> the re-arranged layouts to localise first
+            (default :func:`layout_jobs`), with ``localise`` on.
     """
     from joblib import Parallel, delayed
 
     e3.check_tables(settings["e3"])
     check_run_settings(settings["out_dir"], settings)
+    if settings.get("localise", False):
+        ensure_layouts((layout_jobs if layouts is None else layouts)(settings),
+                       settings["layouts_dir"], int(settings["workers"]),
+                       list(settings.get("layout_overrides") or []))
     groups = list(range(int(settings["e3"]["groups"])))
     todo = [g for g in groups if not job_path(settings, g).is_file()]
     workers = int(settings["workers"])
@@ -245,13 +291,18 @@ def summarise(results: list[dict[str, Any]], settings: dict[str, Any]) -> list[d
             rr = [r for r in rows if r["update"] == update and r["selector"] == selector]
             if not rr:
                 continue
-            steps = np.array([r["steps"] for r in rr])
+            seen = [r for r in rr if r.get("localised", True)]
+            steps = np.array([r["steps"] for r in seen])
             out.append({
                 "update": update, "selector": selector, "decisions": len(rr),
                 "accuracy": float(np.mean([r["correct"] for r in rr])),
-                "mean_steps": float(steps.mean()), "std_steps": float(steps.std()),
+                "not_localised": len(rr) - len(seen),
+                "accuracy_localised": float(np.mean([r["correct"] for r in seen]))
+                if seen else float("nan"),
+                "mean_steps": float(steps.mean()) if seen else float("nan"),
+                "std_steps": float(steps.std()) if seen else float("nan"),
                 "at_max_actions": float(np.mean([r["stopped_by"] == "max_actions"
-                                                 for r in rr])),
+                                                 for r in seen])) if seen else float("nan"),
             })
     return out
 
@@ -272,7 +323,8 @@ def report(settings: dict[str, Any]) -> dict[str, Any]:
     for res in results:
         for r in res["rows"]:
             lines.append(f"{res['group']},{res['objects'][r['object']]},{r['trial']},"
-                         f"{r['update']},{r['selector']},{res['objects'][r['decision']]},"
+                         f"{r['update']},{r['selector']},"
+                         f"{'-' if r['decision'] is None else res['objects'][r['decision']]},"
                          f"{int(r['correct'])},{r['steps']},{r['stopped_by']},"
                          f"{' '.join(r['actions'])}")
     write_atomic(out / "decisions.csv", "\n".join(lines) + "\n")
@@ -330,10 +382,8 @@ def _write_report(settings: dict[str, Any], results: list[dict[str, Any]],
         "# E4: active object discrimination (paper §8.2.3 A; Figs. 15, 17)", "",
         "**Replayed outcomes.** No action is simulated here: every observation replays a "
         f"recorded outcome of the simulated robot (from {source}), "
-        "each trial its own seeded order, the same for every selector. **Localisation is "
-        "not part of this run**: the paper localises a re-arranged workspace first; here the "
-        "recordings carry E2's placement and localisation error, no object is missed, and "
-        "there are no localisation failures to report.", "",
+        "each trial its own seeded order, the same for every selector.", "",
+        localisation_line(settings), "",
         f"Models: per group ({len(results)} of {s3['groups']}), ATOL's classifiers after "
         f"{s3['budget']} samples (the group's first repetition, all properties), re-learned "
         "deterministically with E3's settings; equal to E3's saved run in "
@@ -371,6 +421,26 @@ def _write_report(settings: dict[str, Any], results: list[dict[str, Any]],
               "`fig15_17_discrimination.png` (accuracy and mean steps per selector and "
               "update, paper beside; step histogram).", ""]
     write_atomic(out / "report.md", "\n".join(lines))
+
+
+def localisation_line(settings: dict[str, Any]) -> str:
+    """The report's paragraph on the re-arranged workspaces' localisation."""
+    if not settings.get("localise", False):
+        return ("**Localisation is not part of this run** (`localise=false`): no object "
+                "is missed.")
+    recs = [json.loads(p.read_text()) for p in sorted(Path(settings["layouts_dir"]).glob(
+        "*.json"))]
+    objs = [o for r in recs for o in r["objects"].values()]
+    found = [o for o in objs if o["found"]]
+    return (f"**Localisation first.** Each re-arranged workspace ({len(recs)} layouts, "
+            "scripts/_layouts.py: geometric probes, maximum-variance acquisition with the "
+            "incremental GP, E1's budgets, the tactile localisation) was explored and "
+            f"localised on the simulated robot: {sum(o['localised'] for o in objs)} of "
+            f"{len(objs)} objects localised (within 30 mm and 15 degrees), "
+            f"{len(objs) - len(found)} not matched to any cluster, "
+            f"{sum(bool(r['scene_localised']) for r in recs)} of {len(recs)} workspaces fully "
+            "localised. A missed object is a wrong decision in every one of its trials "
+            "(`not_localised` in summary.csv; `accuracy_localised` scores the others).")
 
 
 # --- entry --------------------------------------------------------------------------------

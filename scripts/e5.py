@@ -18,7 +18,9 @@ rows show how much that matters here.
 
 Replayed, not re-simulated: an observation is a recorded outcome of the simulated robot
 (by default from the E2 test set; the unknown objects' recordings come from it too).
-Localisation is not part of this run (no object is missed).
+First, each trial's workspace (its 5 objects at new poses) is explored and localised on
+the simulated robot (:mod:`_layouts`, ``e5.localise``), as in E4: an object localisation
+missed is not examined and counts as a wrong decision (``stopped_by`` "not_localised").
 
 One command::
 
@@ -98,6 +100,20 @@ def draw_workspace(settings: dict[str, Any], labels: Sequence[int], all_labels: 
 # --- one group ----------------------------------------------------------------------------
 
 
+def layout_jobs(settings: dict[str, Any]) -> list[tuple[str, list[str], int]]:
+    """Per (group, trial): (key, its workspace's object names, the layout's seed)."""
+    table = e4.observation_table(settings)
+    groups = e3.group_labels(settings["e3"], table.labels)
+    jobs = []
+    for g in range(int(settings["e3"]["groups"])):
+        for t in range(int(settings["trials"])):
+            workspace, _ = draw_workspace(settings, groups[g], table.labels,
+                                          trial_seed(settings, g, t))
+            jobs.append((f"g{g:02d}_t{t}", [table.object_names[v] for v in workspace],
+                         e4.layout_seed(settings, g, t)))
+    return jobs
+
+
 def run_group(settings: dict[str, Any], group: int) -> dict[str, Any]:
     """Every trial of one group, with every selector and belief update."""
     torch.set_num_threads(1)
@@ -111,11 +127,25 @@ def run_group(settings: dict[str, Any], group: int) -> dict[str, Any]:
         seed = trial_seed(settings, group, trial)
         workspace, target = draw_workspace(settings, labels, table.labels, seed)
         model = target_observation_model(s3["classifier"], features, train_labels, target)
+        localised = e4.localised_objects(settings, f"g{group:02d}_t{trial}")
+        seen = [i for i in range(len(workspace))
+                if localised is None or localised[table.object_names[workspace[i]]]]
+
+        def kind_of(label: int, target: int = target) -> str:
+            return ("target" if label == labels[target]
+                    else "known" if label in labels else "unknown")
+
         for update, correction in settings["belief_updates"].items():
             for selector in settings["selectors"]:
+                for i in range(len(workspace)):
+                    if i not in seen:
+                        rows.append(e4.missed_row(
+                            trial=trial, update=update, selector=selector,
+                            object=table.object_names[workspace[i]],
+                            kind=kind_of(workspace[i]), is_target=False, p_target=0.5))
                 sampler = PoolSampler(table, workspace, seed)
                 decisions = search_target(
-                    sampler, list(range(len(workspace))), model,
+                    sampler, seen, model,
                     e4.selector_node(settings, selector, seed),
                     target_threshold=float(settings["target_threshold"]),
                     non_target_threshold=float(settings["non_target_threshold"]),
@@ -124,15 +154,14 @@ def run_group(settings: dict[str, Any], group: int) -> dict[str, Any]:
                 )
                 for d in decisions:
                     label = workspace[d.object]
-                    kind = ("target" if label == labels[target]
-                            else "known" if label in labels else "unknown")
+                    kind = kind_of(label)
                     rows.append({
                         "trial": trial, "update": update, "selector": selector,
                         "object": table.object_names[label], "kind": kind,
                         "is_target": d.is_target,
                         "correct": d.is_target == (kind == "target"), "steps": d.steps,
                         "stopped_by": d.stopped_by, "p_target": float(d.p_target[-1]),
-                        "actions": d.actions,
+                        "actions": d.actions, "localised": True,
                     })
     record = {"group": group, "labels": labels,
               "objects": [table.object_names[v] for v in labels],
@@ -157,7 +186,9 @@ def summarise(results: list[dict[str, Any]], settings: dict[str, Any]) -> list[d
                 continue
 
             def of(kinds: tuple[str, ...], key: str, rr=rr) -> float:
-                vals = [r[key] for r in rr if r["kind"] in kinds]
+                # steps: of the objects examined; accuracy: missed objects count as wrong
+                vals = [r[key] for r in rr if r["kind"] in kinds
+                        and (key != "steps" or r.get("localised", True))]
                 return float(np.mean(vals)) if vals else float("nan")
 
             out.append({
@@ -172,6 +203,7 @@ def summarise(results: list[dict[str, Any]], settings: dict[str, Any]) -> list[d
                 "non_target_steps": of(("known", "unknown"), "steps"),
                 "known_non_target_steps": of(("known",), "steps"),
                 "unknown_steps": of(("unknown",), "steps"),
+                "not_localised": sum(not r.get("localised", True) for r in rr),
             })
     return out
 
@@ -250,9 +282,8 @@ def _write_report(settings: dict[str, Any], results: list[dict[str, Any]],
         "**Replayed outcomes.** No action is simulated here: every observation replays a "
         "recorded outcome of the simulated robot (from "
         f"`{s3['test_set'] if settings['observations'] == 'test_set' else s3['pool']}`), "
-        "each trial its own seeded order, the same for every selector and update. "
-        "**Localisation is not part of this run** (the recordings carry E2's localisation "
-        "error; no object is missed).", "",
+        "each trial its own seeded order, the same for every selector and update.", "",
+        e4.localisation_line(settings), "",
         f"Protocol: {len(results)} groups x {settings['trials']} trials; per trial "
         f"{settings['n_unknown']} of the 5 learned objects replaced by as many drawn from the "
         "objects not learned in the group, one target among the remaining learned ones, "
@@ -306,7 +337,7 @@ def main(argv: Sequence[str] = ()) -> int:
     """Compose the settings from Hydra overrides and run the stages they name."""
     settings = e4.make_settings(argv, experiment="e5")
     if settings["stage"] in ("all", "run"):
-        e4.run_all(settings, runner=run_group)
+        e4.run_all(settings, runner=run_group, layouts=layout_jobs)
     if settings["stage"] in ("all", "report"):
         for r in report(settings)["summary"]:
             print(f"  {r['update']:9s} {r['selector']:7s}: target {_pct(r['target_accuracy'])}"

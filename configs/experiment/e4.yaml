@@ -6,9 +6,8 @@
 # selection until MAP > 0.9 or 7 actions. Run: python scripts/e4.py [overrides].
 #
 # The actions are not re-simulated: each observation replays a recorded outcome of the
-# simulated robot (by default the E2 test set, never trained on). Localisation of a
-# re-arranged workspace is not part of this run (the recordings carry E2's localisation
-# error; no object is missed).
+# simulated robot (by default the E2 test set, never trained on), after a re-arranged
+# workspace of the group's objects is explored and localised on the robot (e4.localise).
 defaults:
   - e3                      # E3's settings: the groups, pool, features and learning
 
@@ -28,6 +27,11 @@ e4:
     corrected: true
     paper: false
   observations: test_set    # test_set (E2's table) | pool (the training pool)
+  # Explore and localise a re-arranged workspace of each group's objects first
+  # (scripts/_layouts.py); a missed object is a wrong decision.
+  localise: true
+  layouts_dir: runs/e4/layouts
+  layout_overrides: []      # config overrides of the layouts' explorations (tests: budgets)
   workers: 2
   out_dir: runs/e4
   results_dir: docs/results/e4

@@ -7,7 +7,8 @@
 # Run: python scripts/e5.py [overrides].
 #
 # The actions are not re-simulated: each observation replays a recorded outcome of the
-# simulated robot (by default the E2 test set). Localisation is not part of this run.
+# simulated robot (by default the E2 test set), after each trial's workspace is explored
+# and localised on the robot (e5.localise).
 defaults:
   - e3                      # E3's settings: the groups, pool, features and learning
 
@@ -30,6 +31,11 @@ e5:
     corrected: true
     paper: false
   observations: test_set    # test_set (E2's table) | pool
+  # Explore and localise each trial's re-arranged workspace first (scripts/_layouts.py);
+  # a missed object is not examined and counts as a wrong decision.
+  localise: true
+  layouts_dir: runs/e5/layouts
+  layout_overrides: []      # config overrides of the layouts' explorations (tests: budgets)
   workers: 2
   out_dir: runs/e5
   results_dir: docs/results/e5

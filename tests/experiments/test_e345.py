@@ -21,6 +21,8 @@ ROOT = Path(__file__).resolve().parents[2]
 RECORDED_POOL = ROOT / "docs" / "results" / "e3" / "pool"
 #: Objects recorded when no pool exists (4: a group of 3 and one never learned).
 FALLBACK_OBJECTS = ["foam_block", "rubber_block", "wood_block", "metal_bar"]
+#: Small explorations of the re-arranged layouts (E1 budgets are 60 / 40 per direction).
+SMALL_EXPLORATION = "['explore.budget_x=6','explore.budget_y=4']"
 
 
 @pytest.fixture(scope="module")
@@ -69,9 +71,11 @@ def tiny(recordings: Path, tmp_path_factory) -> list[str]:
         "e3.single_property_runs=1", "e3.single_property_budget=5", "e3.workers=1",
         f"e3.out_dir={out / 'runs_e3'}", f"e3.results_dir={out / 'res_e3'}",
         "e4.trials=1", "e4.workers=1", f"e4.out_dir={out / 'runs_e4'}",
-        f"e4.results_dir={out / 'res_e4'}",
+        f"e4.results_dir={out / 'res_e4'}", f"e4.layouts_dir={out / 'layouts_e4'}",
+        f"e4.layout_overrides={SMALL_EXPLORATION}",
         "e5.trials=1", "e5.n_unknown=1", "e5.workers=1", f"e5.out_dir={out / 'runs_e5'}",
-        f"e5.results_dir={out / 'res_e5'}",
+        f"e5.results_dir={out / 'res_e5'}", f"e5.layouts_dir={out / 'layouts_e5'}",
+        f"e5.layout_overrides={SMALL_EXPLORATION}",
     ]
 
 
@@ -139,7 +143,13 @@ def test_e4_tiny_run_writes_results_and_resumes(scripts, tiny, capsys) -> None:
     assert rec["model_matches_e3"] is True
     # 3 objects x 1 trial x 2 belief updates x 3 selectors
     assert len(rec["rows"]) == 18
-    assert all(1 <= r["steps"] <= 7 for r in rec["rows"])
+    # the re-arranged layout was explored and localised first: a missed object is wrong
+    layout = json.loads((Path(settings["layouts_dir"]) / "g00.json").read_text())
+    assert sorted(layout["objects"]) == sorted(rec["objects"])
+    for r in rec["rows"]:
+        found = layout["objects"][rec["objects"][r["object"]]]["localised"]
+        assert r["localised"] == found
+        assert (1 <= r["steps"] <= 7) if found else (r["steps"] == 0 and not r["correct"])
     res = Path(settings["results_dir"])
     for name in ("report.md", "summary.csv", "decisions.csv", "fig15_17_discrimination.png"):
         assert (res / name).is_file(), name
@@ -160,6 +170,12 @@ def test_e5_tiny_run_writes_results_and_resumes(scripts, tiny, capsys) -> None:
     rec = json.loads((jobs / "g01.json").read_text())
     # 1 trial x 2 updates x 3 selectors, each examining 2 kept + 1 unknown objects.
     assert len(rec["rows"]) == 18
+    layout = json.loads((Path(settings["layouts_dir"]) / "g01_t0.json").read_text())
+    assert sorted(layout["objects"]) == sorted({r["object"] for r in rec["rows"]})
+    for r in rec["rows"]:
+        assert r["localised"] == layout["objects"][r["object"]]["localised"]
+        if not r["localised"]:
+            assert r["steps"] == 0 and not r["correct"]
     for update in ("corrected", "paper"):
         rows = [r for r in rec["rows"] if r["update"] == update and r["selector"] == "cmum"]
         assert sorted(r["kind"] for r in rows) == ["known", "target", "unknown"]

@@ -1,0 +1,103 @@
+"""Re-arranged workspaces for E4 and E5: explore and localise a new layout of given
+objects on the simulated robot, and record which objects were localised.
+
+experiments.md E4: "a new layout of the same 5 objects (new positions and orientations),
+explored and localised first. An object that localisation missed counts as a wrong
+decision; report localisation failures separately." Each layout is one job: the layout
+drawn by :func:`tactgp.robot.scene.generate_scene` from its seed with the objects named,
+explored with the configured probes and acquisition (E1's budgets and initial grids, the
+geometric probe) and localised (``localisation`` of configs/config.yaml); an object is
+localised when its cluster's box is matched to it with the centre within 30 mm and the
+yaw within 15 degrees (method.md section 1), the same criterion E1 scores scenarios by.
+
+The exploration's GP is ``model/regression=incremental`` (fixed hyperparameters, the
+reference GP's; rank-one updates) rather than E1's marginal-likelihood refit after every
+probe: ~15 s instead of ~3 min per layout on this machine; the acquisition is the same
+(maximum posterior variance).
+
+One file per layout, ``<out_dir>/<key>.json``, written atomically; existing files are
+kept (resumable).
+"""
+
+from __future__ import annotations
+
+import json
+import tempfile
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+#: Config overrides of every layout's exploration.
+LAYOUT_OVERRIDES = ("model/regression=incremental", "run.rerun=false")
+
+
+def localise_layout(key: str, names: Sequence[str], seed: int, out_dir: str | Path,
+                    overrides: Sequence[str] = ()) -> dict[str, Any]:
+    """Explore and localise one layout of ``names`` drawn from ``seed``; write and return
+    ``{"key", "names", "seed", "objects": {name: {...}}, "n_clusters", "nmi", ...}``."""
+    import torch
+
+    from tactgp.cli import explore_scene, make_robot, make_workspace
+    from tactgp.config import compose_config
+    from tactgp.perception.localisation import CENTRE_TOLERANCE, YAW_TOLERANCE
+    from tactgp.robot.objects import load_catalogue
+    from tactgp.robot.scene import generate_scene
+
+    torch.set_num_threads(1)
+    t0 = time.perf_counter()
+    cfg = compose_config([*LAYOUT_OVERRIDES, f"seed={seed}", *overrides])
+    catalogue = load_catalogue()
+    workspace = make_workspace(cfg)
+    scene = generate_scene(catalogue, len(names), int(seed), workspace,
+                           min_gap=float(cfg.scene.min_gap), names=list(names))
+    robot = make_robot(cfg, scene, catalogue, workspace)
+    with tempfile.TemporaryDirectory() as tmp:
+        _, report = explore_scene(cfg, robot, scene, catalogue, Path(tmp), show_progress=False)
+    objects = {n: {"found": False, "localised": False} for n in names}
+    for o in report["objects"]:
+        name = o.get("true_object")
+        if name in objects:
+            ok = (o["centre_error"] <= CENTRE_TOLERANCE and o["yaw_error"] <= YAW_TOLERANCE)
+            objects[name] = {"found": True, "localised": bool(ok),
+                             "centre_error": o["centre_error"], "yaw_error": o["yaw_error"]}
+    record = {"key": key, "names": list(names), "seed": int(seed), "objects": objects,
+              "n_clusters": len(report["objects"]), "nmi": report.get("nmi"),
+              "scene_localised": report.get("localised"), "n_probes": report["n_probes"],
+              "layout": [{"name": p.name, "position": list(p.position), "yaw": p.yaw}
+                         for p in scene.objects],
+              "wall_s": time.perf_counter() - t0}
+    path = Path(out_dir) / f"{key}.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp_path = path.with_suffix(".tmp")
+    tmp_path.write_text(json.dumps(record))
+    tmp_path.replace(path)
+    return record
+
+
+def ensure_layouts(jobs: Sequence[tuple[str, Sequence[str], int]], out_dir: str | Path,
+                   workers: int = 2, overrides: Sequence[str] = ()
+                   ) -> dict[str, dict[str, Any]]:
+    """Every ``(key, names, seed)`` layout, localising those without a file (in parallel;
+    ``overrides``: further config overrides of the explorations, e.g. budgets).
+
+    Returns:
+        key -> the layout's record.
+    """
+    from joblib import Parallel, delayed
+
+    out = Path(out_dir)
+    todo = [j for j in jobs if not (out / f"{j[0]}.json").is_file()]
+    print(f"layouts: {len(jobs)}, {len(jobs) - len(todo)} done, {len(todo)} to explore "
+          f"({workers} workers) -> {out}", flush=True)
+    t0 = time.perf_counter()
+    if todo:
+        done = Parallel(n_jobs=workers, return_as="generator_unordered")(
+            delayed(localise_layout)(k, n, s, out, overrides) for k, n, s in todo)
+        for i, rec in enumerate(done, 1):
+            missed = [n for n, o in rec["objects"].items() if not o["localised"]]
+            print(f"  [{i}/{len(todo)}] {rec['key']}: {len(rec['names']) - len(missed)}/"
+                  f"{len(rec['names'])} localised ({rec['wall_s']:.0f} s)"
+                  f"{'; missed ' + ', '.join(missed) if missed else ''}; elapsed "
+                  f"{(time.perf_counter() - t0) / 60:.1f} min", flush=True)
+    return {k: json.loads((out / f"{k}.json").read_text()) for k, _, _ in jobs}
