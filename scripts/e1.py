@@ -6,6 +6,8 @@ One command runs the whole experiment (experiments.md, E1) and writes its report
     python scripts/e1.py --touching            # the variant with touching objects
     python scripts/e1.py --quick               # smoke run: 2 scenarios, tiny budgets
     python scripts/e1.py --report-only         # re-make the report from the result files
+    python scripts/e1.py --relocalise          # re-localise every stored exploration with
+                                               # the current localisation, then the report
 
 The experiment, top to bottom:
 
@@ -196,6 +198,57 @@ def _write_json_atomic(path: Path, obj: object) -> None:
     os.replace(tmp, path)
 
 
+def relocalise_jobs(out: Path, settings: Settings) -> int:
+    """Localise every finished job's stored measurements again with the current
+    localisation settings (configs/config.yaml ``localisation``), without simulating:
+    the contacts and their probe directions (point_cloud.csv), every probe's free path
+    (total_variance.csv: candidate and depth), the true layout (scene.yaml) for scoring.
+    Rewrites the job's ``localisation`` in result.json, localisation.json and the
+    cluster column of point_cloud.csv; returns the number of jobs.
+    """
+    import csv as csv_mod
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from relocalise import load_job
+
+    from tactgp.cli import localisation_settings
+    from tactgp.config import compose_config
+    from tactgp.robot.objects import load_catalogue
+    from tactgp.robot.scene import Scene
+    from tactgp.tasks.explore import localise_measurements
+
+    catalogue = load_catalogue()
+    done = 0
+    for job_dir in sorted((out / "jobs").glob("*/")):
+        if not (job_dir / "result.json").is_file():
+            continue
+        record = json.loads((job_dir / "result.json").read_text())
+        cfg = compose_config(job_overrides(settings, record["seed"], record["strategy"]))
+        job = load_job(job_dir, catalogue)
+        with (job_dir / "point_cloud.csv").open() as f:
+            rows = list(csv_mod.DictReader(f))
+        owners = [r["object"] or None for r in rows]
+        scene = Scene.from_yaml(job_dir / "scene.yaml")
+        report = localise_measurements(
+            job["points"], list(job["directions"]), job["free_segments"],
+            record["n_probes"], scene=scene, catalogue=catalogue, point_objects=owners,
+            **localisation_settings(cfg))
+        for r, label in zip(rows, report["labels"]):
+            r["cluster"] = label
+        with (job_dir / "point_cloud.csv").open("w", newline="") as f:
+            w = csv_mod.DictWriter(f, fieldnames=list(rows[0]) if rows else ["x"])
+            w.writeheader()
+            w.writerows(rows)
+        record["localisation"] = {k: v for k, v in report.items() if k != "labels"}
+        record["relocalised"] = {"code": _provenance(),
+                                 "localisation": localisation_settings(cfg)}
+        _write_json_atomic(job_dir / "result.json", record)
+        _write_json_atomic(job_dir / "localisation.json",
+                           {k: v for k, v in report.items() if k != "labels"})
+        done += 1
+    return done
+
+
 def run_job(settings: Settings, seed: int, strategy: str, jobs_dir: Path) -> dict:
     """Run one (scenario, strategy) job into ``jobs_dir/<job_name>/`` and return a summary.
 
@@ -204,7 +257,7 @@ def run_job(settings: Settings, seed: int, strategy: str, jobs_dir: Path) -> dic
     """
     import torch
 
-    from tactgp.cli import run_exploration
+    from tactgp.cli import localisation_settings, run_exploration
     from tactgp.config import compose_config
 
     torch.set_num_threads(1)  # one core per job: jobs are the parallel unit
@@ -242,6 +295,7 @@ def run_job(settings: Settings, seed: int, strategy: str, jobs_dir: Path) -> dic
             for r in result.directions
         },
         "localisation": {k: v for k, v in report.items() if k != "labels"},
+        "localisation_settings": localisation_settings(cfg),
     }
     _write_json_atomic(tmp / "result.json", record)
     if final.exists():  # a leftover without result.json (cannot be a finished job)
@@ -465,7 +519,7 @@ def oracle_localised(job_dir: Path, min_points: int = 5) -> bool:
     instead of by mean-shift cluster, and applies the same boxes and the same criterion.
     It separates the clustering's failures from the bounding boxes'.
     """
-    from tactgp.perception.localisation import bounding_box, is_localised
+    from tactgp.perception.localisation import bounding_box, face_box, is_localised
     from tactgp.robot.objects import load_catalogue
 
     result = json.loads((job_dir / "result.json").read_text())
@@ -473,9 +527,20 @@ def oracle_localised(job_dir: Path, min_points: int = 5) -> bool:
         rows = list(csv.DictReader(f))
     pts = np.array([[float(r["x"]), float(r["y"]), float(r["z"])] for r in rows]).reshape(-1, 3)
     owner = np.array([r["object"] for r in rows])
+    dirs = np.array([r["direction"] for r in rows])
     placed = result["scene"]["objects"]
     names = [o["name"] for o in placed]
-    estimates = [bounding_box(pts[owner == n]) for n in names if np.sum(owner == n) >= min_points]
+    # jobs from before the tactile localisation (no settings recorded) used the paper's
+    used = (result.get("relocalised", {}).get("localisation")
+            or result.get("localisation_settings") or {"method": "paper"})
+    paper = used.get("method", "tactile") == "paper"
+
+    def box(n: str):
+        # the boxes the job's localisation fits: face-wise (tactile) or minimum-area (paper)
+        return bounding_box(pts[owner == n]) if paper else face_box(pts[owner == n],
+                                                                     dirs[owner == n])
+
+    estimates = [box(n) for n in names if np.sum(owner == n) >= min_points]
     catalogue = load_catalogue()
     return bool(is_localised(estimates, np.array([o["position"] for o in placed]),
                              np.array([o.get("yaw", 0.0) for o in placed]),
@@ -669,6 +734,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
                    help="also copy the report here (default docs/results/e1[/touching] for "
                         "a paper-protocol run; 'none' to skip)")
     p.add_argument("--report-only", action="store_true", help="only re-make the report")
+    p.add_argument("--relocalise", action="store_true",
+                   help="re-localise the stored explorations (no simulation), then report")
     p.add_argument("--no-report", action="store_true", help="only run the jobs")
     p.add_argument("overrides", nargs="*", help="extra Hydra overrides for every job")
     return p.parse_args(argv)
@@ -693,7 +760,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     else:
         publish = None
     failed = 0
-    if not args.report_only:
+    if args.relocalise:
+        n = relocalise_jobs(out, settings)
+        print(f"re-localised {n} stored explorations in {out / 'jobs'}")
+    elif not args.report_only:
         failed = sum("error" in s for s in run_all(settings, out, args.jobs))
     if not args.no_report:
         make_report(out, publish)

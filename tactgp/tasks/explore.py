@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import csv
 import json
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -357,14 +357,38 @@ def localise_exploration(
     """
     cloud = result.tactile_point_cloud
     directions = [r.direction for r in result.directions for _ in r.tactile_point_cloud]
+    return localise_measurements(
+        cloud, directions, probe_free_segments(result, workspace), result.n_probes,
+        bandwidth=bandwidth, min_cluster_size=min_cluster_size, scene=scene,
+        catalogue=catalogue, point_objects=result.point_objects, method=method, **options)
+
+
+def localise_measurements(
+    cloud: np.ndarray,
+    directions: Sequence[str],
+    free_segments: np.ndarray | None,
+    n_probes: int,
+    *,
+    bandwidth: float | None,
+    min_cluster_size: int = 5,
+    scene=None,
+    catalogue=None,
+    point_objects: Sequence[str | None] | None = None,
+    method: str = "tactile",
+    **options,
+) -> dict:
+    """:func:`localise_exploration` from stored measurements (e.g. an E1 job's
+    point_cloud.csv and probe table): the contacts, each contact's probe direction, every
+    probe's free path; ``point_objects`` (the true object each contact touched, from the
+    simulation) is used only for the NMI. Returns the same report."""
+    cloud = np.asarray(cloud, dtype=float).reshape(-1, 3)
     estimates, labels = (
         localise(cloud, bandwidth, min_cluster_size, method=method, directions=directions,
-                 free_segments=probe_free_segments(result, workspace), return_labels=True,
-                 **options)
+                 free_segments=free_segments, return_labels=True, **options)
         if len(cloud) else ([], np.zeros(0, dtype=int)))
     report: dict = {
         "n_points": len(cloud),
-        "n_probes": result.n_probes,
+        "n_probes": int(n_probes),
         "labels": labels.tolist(),
         "objects": [
             {"centre": e.centre.tolist(), "size": e.size.tolist(), "yaw": float(e.yaw),
@@ -386,7 +410,7 @@ def localise_exploration(
             "yaw_error": m.yaw_error,
             "size_error": None if m.size_error is None else m.size_error.tolist(),
         })
-    owners = result.point_objects
+    owners = list(point_objects) if point_objects is not None else [None] * len(cloud)
     known = [i for i, o in enumerate(owners) if o is not None]
     report["nmi"] = (clustering_nmi([names.index(owners[i]) if owners[i] in names else -2
                                      for i in known], labels[known])
