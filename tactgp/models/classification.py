@@ -40,6 +40,7 @@ from tactgp.errors import ConfigError, InvalidInputError
 from tactgp.models._kernels import squared_distances
 
 CLASSIFIER_MODES = ("mle", "fixed")
+PRIOR_MEANS = ("class_share", "zero")
 DIRICHLET_PROBABILITIES = ("sample", "moment")
 
 #: Default Laplace grid of :class:`OneVsAllGPC`: lengthscales as multiples of
@@ -135,6 +136,24 @@ class OneVsAllGPC:
     ``pi_c = sigmoid(mu / sqrt(1 + pi var / 8))``; the class probabilities are the
     ``pi_c`` divided by their sum (the paper's normalisation of the binary outputs).
 
+    Prior mean (``prior_mean``): ``"zero"`` (default) is the usual zero mean, whose
+    outputs fall back to 1/2 per class far from the data, i.e. to uniform class
+    probabilities. ``"class_share"`` gives ``f_c`` the constant prior mean
+    ``m_c = logit(p_c) sqrt(1 + pi sf_c^2 / 8)``, ``p_c`` class ``c``'s share of the
+    training samples, so that far from the data (latent mean ``m_c``, variance ``sf_c^2``)
+    ``pi_c = p_c`` and the class probabilities fall back to the training shares. Why offer
+    it: the recognition loops correct the classifier's output by the training shares,
+    ``p(z | o) ∝ p(o | z) / p_train(o)`` (method.md section 4); that is Bayes' rule only if
+    ``p(o | z)`` carries ``p_train`` where the features say nothing, which a zero-mean GPC
+    does not (it then pushes an object unlike anything learned towards the rarest class:
+    in target search, the target). With the class-share mean an uninformative
+    observation leaves the belief unchanged under the corrected update. Why it is not the
+    default: it costs accuracy. On tests/models' 5-class tactile-like problems (9 samples
+    per class) its test accuracy was 0.835 / 0.455 / 0.615 / 0.90 / 0.675 / 0.63 against
+    the zero mean's 0.84 / 0.71 / 0.79 / 0.89 / 0.88 / 0.915 (seeds 0-5): the strongly
+    negative means (-7 at ``sf^2 = 64``) flatten every output between the clusters and
+    change which hyperparameters the evidence picks.
+
     Hyperparameters:
 
     * ``"mle"`` (default): for each class independently (as scikit-learn's one-vs-rest
@@ -154,11 +173,13 @@ class OneVsAllGPC:
         outputscales: grid of ``sf^2`` for ``"mle"``.
         max_newton_iter: cap on Newton iterations.
         tol: convergence threshold on the change of the Laplace objective.
+        prior_mean: ``"class_share"`` or ``"zero"`` (above).
 
     Attributes (after ``fit``):
         classes_: `N` sorted labels.
         lengthscale_: `N` chosen lengthscales; outputscale_: `N` chosen ``sf^2``.
         log_marginal_likelihood_: `N` Laplace log marginal likelihoods.
+        prior_mean_: `N` the latent prior means ``m_c``.
         feature_mean_, feature_std_: `d` standardisation of the features.
 
     Example:
@@ -179,7 +200,12 @@ class OneVsAllGPC:
         outputscales: Sequence[float] = DEFAULT_OUTPUTSCALES,
         max_newton_iter: int = 50,
         tol: float = 1e-8,
+        prior_mean: str = "zero",
     ) -> None:
+        if prior_mean not in PRIOR_MEANS:
+            raise ConfigError(f"unknown prior_mean {prior_mean!r}; valid options: "
+                              f"{', '.join(PRIOR_MEANS)}")
+        self.prior_mean = prior_mean
         if hyperparameters not in CLASSIFIER_MODES:
             raise ConfigError(
                 f"unknown hyperparameters {hyperparameters!r}; valid options: "
@@ -233,24 +259,33 @@ class OneVsAllGPC:
             sf2 = sf2_g.reshape(-1, 1).expand(-1, C)
         D = squared_distances(Z, Z)
         K = sf2[..., None, None] * torch.exp(-0.5 * D / ls[..., None, None] ** 2)
-        state = self._laplace(K, t)
+        if self.prior_mean == "class_share":
+            share = ((t > 0).sum(-1).to(torch.float64) / t.shape[-1])  # C
+            m = torch.logit(share) * torch.sqrt(1 + math.pi * sf2 / 8)  # G x C (or 1 x C)
+        else:
+            m = torch.zeros_like(sf2)
+        state = self._laplace(K, t, m)
         best = torch.argmax(state["lml"], dim=0)  # C
         cols = torch.arange(C)
         self.lengthscale_ = ls[best, cols].clone()
         self.outputscale_ = sf2[best, cols].clone()
         self.log_marginal_likelihood_ = state["lml"][best, cols].clone()
+        self.prior_mean_ = m[best, cols].clone()
         self._grad = state["grad"][best, cols]  # C x n
         self._sW = state["sW"][best, cols]
         self._L = state["L"][best, cols]  # C x n x n
         self._Z = Z
         return self
 
-    def _laplace(self, K: torch.Tensor, t: torch.Tensor) -> dict[str, torch.Tensor]:
-        """Newton iterations of R&W Alg. 3.1 on a batch of binary problems.
+    def _laplace(self, K: torch.Tensor, t: torch.Tensor, m: torch.Tensor
+                 ) -> dict[str, torch.Tensor]:
+        """Newton iterations of R&W Alg. 3.1 on a batch of binary problems, with a
+        constant prior mean (``f = m + K a`` at the mode).
 
         Args:
             K: `G x C x n x n` prior covariances.
             t: `C x n` targets in {-1, +1}.
+            m: `G x C` prior means.
 
         Returns:
             dict of the mode's quantities: ``lml`` `G x C`, ``grad`` (d log p / df)
@@ -262,9 +297,12 @@ class OneVsAllGPC:
         eye = torch.eye(n, dtype=K.dtype)
         target01 = (tb + 1) / 2
 
+        mb = m.unsqueeze(-1)  # G x C x 1
+
         def objective(a: torch.Tensor, f: torch.Tensor) -> torch.Tensor:
-            # Psi = -a^T f / 2 + sum log sigmoid(t f)  (R&W Eq. 3.12 with f = K a)
-            return -0.5 * (a * f).sum(-1) + torch.nn.functional.logsigmoid(tb * f).sum(-1)
+            # Psi = -a^T (f - m) / 2 + sum log sigmoid(t f)  (R&W Eq. 3.12, f - m = K a)
+            return (-0.5 * (a * (f - mb)).sum(-1)
+                    + torch.nn.functional.logsigmoid(tb * f).sum(-1))
 
         def at_mode(f: torch.Tensor) -> tuple[torch.Tensor, ...]:
             pi = torch.sigmoid(f)
@@ -275,18 +313,18 @@ class OneVsAllGPC:
             return W, sW, L, target01 - pi
 
         a = torch.zeros(*batch, n, dtype=K.dtype)
-        f = torch.zeros_like(a)
+        f = mb.expand(*batch, n).clone()
         psi = objective(a, f)
         for _ in range(self.max_newton_iter):
             W, sW, L, grad = at_mode(f)
-            b = W * f + grad
+            b = W * (f - mb) + grad
             c = torch.linalg.solve_triangular(
                 L, (sW * (K @ b.unsqueeze(-1)).squeeze(-1)).unsqueeze(-1), upper=False
             )
             a_new = b - sW * torch.linalg.solve_triangular(
                 L.transpose(-1, -2), c, upper=True
             ).squeeze(-1)
-            f_new = (K @ a_new.unsqueeze(-1)).squeeze(-1)
+            f_new = (K @ a_new.unsqueeze(-1)).squeeze(-1) + mb
             psi_new = objective(a_new, f_new)
             # Step halving where the full Newton step overshoots (large sf^2).
             for _ in range(10):
@@ -294,7 +332,7 @@ class OneVsAllGPC:
                 if not bool(worse.any()):
                     break
                 a_new = torch.where(worse.unsqueeze(-1), 0.5 * (a + a_new), a_new)
-                f_new = (K @ a_new.unsqueeze(-1)).squeeze(-1)
+                f_new = (K @ a_new.unsqueeze(-1)).squeeze(-1) + mb
                 psi_new = objective(a_new, f_new)
             converged = bool(((psi_new - psi).abs() < self.tol).all())
             a, f, psi = a_new, f_new, psi_new
@@ -329,7 +367,7 @@ class OneVsAllGPC:
         ls = self.lengthscale_[:, None, None]
         sf2 = self.outputscale_[:, None, None]
         Ks = sf2 * torch.exp(-0.5 * squared_distances(self._Z, Zs) / ls**2)  # C x n x m
-        mean = (Ks * self._grad.unsqueeze(-1)).sum(-2)  # C x m
+        mean = self.prior_mean_[:, None] + (Ks * self._grad.unsqueeze(-1)).sum(-2)  # C x m
         v = torch.linalg.solve_triangular(self._L, self._sW.unsqueeze(-1) * Ks, upper=False)
         var = (self.outputscale_[:, None] - (v * v).sum(-2)).clamp_min(0.0)
         pi = torch.sigmoid(mean / torch.sqrt(1 + math.pi * var / 8))

@@ -70,7 +70,8 @@ def test_binary_accuracy_close_to_sklearn():
 def test_laplace_matches_sklearn_with_the_same_kernel():
     (X, y), (Xt, _) = tactile_like(5, n_classes=2, n_train=20, n_test=10, d=4)
     l, sf2 = 2.0, 3.0
-    clf = OneVsAllGPC(hyperparameters="fixed", lengthscale=l, outputscale=sf2).fit(X, y)
+    clf = OneVsAllGPC(hyperparameters="fixed", lengthscale=l, outputscale=sf2,
+                      prior_mean="zero").fit(X, y)
     scaler = StandardScaler().fit(X)
     ref = GaussianProcessClassifier(
         kernel=ConstantKernel(sf2, "fixed") * RBF(l, "fixed"), optimizer=None
@@ -83,6 +84,60 @@ def test_laplace_matches_sklearn_with_the_same_kernel():
     # agrees to about a percent.
     np.testing.assert_allclose(clf.positive_proba(Xt)[:, 1].numpy(),
                                ref.predict_proba(scaler.transform(Xt))[:, 1], atol=0.02)
+
+
+def test_class_share_prior_mean_laplace_matches_scipy():
+    """The mode and Laplace evidence with the prior mean m, against a direct numerical
+    maximisation of Psi(f) = -(f - m)^T K^-1 (f - m) / 2 + sum log sigmoid(t f)."""
+    from scipy.optimize import minimize
+
+    (X, y), _ = tactile_like(7, n_classes=5, n_train=4, n_test=1, d=3)
+    yb = np.where(y == 1, 1, 0)  # one class of five: share 0.2
+    l, sf2 = 1.5, 4.0
+    clf = OneVsAllGPC(hyperparameters="fixed", lengthscale=l, outputscale=sf2,
+                      prior_mean="class_share").fit(X, yb)
+    m = np.log(0.2 / 0.8) * np.sqrt(1 + np.pi * sf2 / 8)
+    np.testing.assert_allclose(clf.prior_mean_.numpy(), [-m, m], rtol=1e-12)
+    Z = StandardScaler().fit_transform(X)
+    D = ((Z[:, None] - Z[None]) ** 2).sum(-1)
+    K = sf2 * np.exp(-0.5 * D / l**2)
+    Kinv = np.linalg.inv(K + 1e-12 * np.eye(len(K)))
+    t = np.where(yb == 1, 1.0, -1.0)
+
+    def neg_psi(f):
+        r = f - m
+        return 0.5 * r @ Kinv @ r + np.logaddexp(0, -t * f).sum()
+
+    def grad(f):
+        return Kinv @ (f - m) - t / (1 + np.exp(t * f))
+
+    f_hat = minimize(neg_psi, np.full(len(t), m), jac=grad, method="BFGS",
+                     options={"gtol": 1e-10}).x
+    pi = 1 / (1 + np.exp(-f_hat))
+    sW = np.sqrt(pi * (1 - pi))
+    lml = -neg_psi(f_hat) - 0.5 * np.linalg.slogdet(np.eye(len(t)) + sW[:, None] * K * sW)[1]
+    assert float(clf.log_marginal_likelihood_[1]) == pytest.approx(lml, abs=1e-6)
+
+
+def test_class_share_prior_mean_falls_back_to_the_shares_far_from_data():
+    (X, y), _ = tactile_like(8, n_classes=5, n_train=6)
+    yb = np.where(y == 3, "target", "non-target")  # shares 0.8 / 0.2
+    far = torch.full((2, X.shape[1]), 1e6, dtype=torch.float64)
+    shared = OneVsAllGPC(prior_mean="class_share").fit(X, yb)
+    torch.testing.assert_close(shared.positive_proba(far),
+                               torch.tensor([[0.8, 0.2]] * 2, dtype=torch.float64),
+                               atol=1e-9, rtol=0)
+    torch.testing.assert_close(shared.predict_proba(far)[:, 1],
+                               torch.full((2,), 0.2, dtype=torch.float64), atol=1e-9, rtol=0)
+    zero = OneVsAllGPC(prior_mean="zero").fit(X, yb)
+    torch.testing.assert_close(zero.predict_proba(far)[:, 1],
+                               torch.full((2,), 0.5, dtype=torch.float64), atol=1e-9, rtol=0)
+    # balanced classes: logit(1/2) = 0, the two means agree
+    ybal = np.arange(len(y)) % 2
+    torch.testing.assert_close(OneVsAllGPC(prior_mean="class_share").fit(X, ybal)
+                               .predict_proba(X), OneVsAllGPC().fit(X, ybal).predict_proba(X))
+    with pytest.raises(ConfigError, match="unknown prior_mean 'share'"):
+        OneVsAllGPC(prior_mean="share")
 
 
 def test_fixed_warm_start_reproduces_mle_fit():

@@ -2,3 +2,7 @@
 # (method.md section 3).
 _target_: tactgp.models.OneVsAllGPC
 _partial_: true
+# Latent prior mean: zero, or class_share (far from the data the outputs fall back to the
+# training shares, as the recognition loops' p_train correction assumes; less accurate:
+# tactgp/models/classification.py).
+prior_mean: zero
