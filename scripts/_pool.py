@@ -250,20 +250,43 @@ def read_settings(folder: str | Path) -> dict[str, Any] | None:
     }
 
 
-def shard_settings(folder: str | Path) -> dict[str, list[str]]:
-    """The distinct recording settings of the shards (``*.npz`` of scripts/e2.py) in
-    ``folder``, seed excepted: JSON text -> the shards recorded under it."""
+def _shard_metas(folder: str | Path) -> list[tuple[str, dict[str, Any]]]:
     import json
 
-    out: dict[str, list[str]] = {}
+    out = []
     for path in sorted(Path(folder).glob("*__*.npz")):
         try:
             with np.load(path, allow_pickle=False) as z:
-                meta = json.loads(str(z["meta"]))
+                out.append((path.stem, json.loads(str(z["meta"]))))
         except (OSError, ValueError, KeyError):
             continue
-        key = json.dumps(_comparable(meta.get("config", {})), sort_keys=True)
-        out.setdefault(key, []).append(path.stem)
+    return out
+
+
+def shard_settings(folder: str | Path) -> dict[str, list[str]]:
+    """The distinct recording settings of the shards (``*.npz`` of scripts/e2.py) in
+    ``folder``, seed and action options excepted (:func:`shard_action_settings`): JSON
+    text -> the shards recorded under it."""
+    import json
+
+    out: dict[str, list[str]] = {}
+    for stem, meta in _shard_metas(folder):
+        config = {k: v for k, v in meta.get("config", {}).items() if k != "actions"}
+        out.setdefault(json.dumps(_comparable(config), sort_keys=True), []).append(stem)
+    return out
+
+
+def shard_action_settings(folder: str | Path) -> dict[str, set[str]]:
+    """Per action, the distinct options (the action's own and the touch refinement's)
+    its shards in ``folder`` were recorded with, as JSON texts."""
+    import json
+
+    out: dict[str, set[str]] = {}
+    for _, meta in _shard_metas(folder):
+        action, acts = meta.get("action"), meta.get("config", {}).get("actions")
+        if isinstance(acts, dict):
+            own = {k: v for k, v in acts.items() if k in (action, "refine")}
+            out.setdefault(action, set()).add(json.dumps(own, sort_keys=True))
     return out
 
 
@@ -299,6 +322,15 @@ def settings_differences(
                 out.append(f"{name} shards in {folder} recorded under other settings than the "
                            f"test set's config.yaml: {', '.join(shards[:4])}"
                            f"{' ...' if len(shards) > 4 else ''} ({len(shards)} shards)")
+    if all(f is not None and Path(f).is_dir() for f in (test_shards, pool_shards)):
+        test_acts, pool_acts = shard_action_settings(test_shards), shard_action_settings(
+            pool_shards)
+        for action in sorted(set(test_acts) | set(pool_acts)):
+            t, p = test_acts.get(action, set()), pool_acts.get(action, set())
+            if len(t) > 1 or len(p) > 1 or (t and p and t != p):
+                out.append(f"{action}: the test set's and the pool's shards were recorded "
+                           f"with different {action} / refinement options "
+                           f"({len(t)} and {len(p)} distinct)")
     return out
 
 

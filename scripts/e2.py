@@ -270,20 +270,22 @@ def _jsonable(x: Any) -> Any:
     return x
 
 
-def shard_config(cfg: DictConfig) -> dict[str, Any]:
-    """The config values a shard's content depends on."""
+def shard_config(cfg: DictConfig, action: str | None = None) -> dict[str, Any]:
+    """The config values a shard's content depends on: for ``action``, that action's own
+    options and the touch refinement's (all actions' when None)."""
     e2 = OmegaConf.to_container(cfg.e2, resolve=True)
     return {
         "seed": int(cfg.seed),
         "sensor_noise": float(cfg.robot.sensor_noise),
         **{k: e2[k] for k in _SHARD_KEYS},
         # the actions' own settings: a shard recorded with other ones is stale
-        "actions": _action_settings(),
+        "actions": _action_settings(action),
     }
 
 
-def _action_settings() -> dict[str, Any]:
-    """The default press, slide, lift and refinement options (their dataclass fields)."""
+def _action_settings(action: str | None = None) -> dict[str, Any]:
+    """The default press, slide, lift and refinement options (their dataclass fields);
+    with ``action``, only its own and the refinement's."""
     from dataclasses import asdict
 
     from tactgp.robot.actions import LiftOptions, PressOptions, SlideOptions
@@ -292,7 +294,17 @@ def _action_settings() -> dict[str, Any]:
     return {name: {k: (float(v) if isinstance(v, float) else v)
                    for k, v in asdict(opts()).items()}
             for name, opts in (("press", PressOptions), ("slide", SlideOptions),
-                               ("lift", LiftOptions), ("refine", RefineOptions))}
+                               ("lift", LiftOptions), ("refine", RefineOptions))
+            if action is None or name in (action, "refine")}
+
+
+def relevant_config(config: dict[str, Any], action: str) -> dict[str, Any]:
+    """A shard's stored config restricted to what ``action``'s content depends on (older
+    shards stored every action's options)."""
+    out = dict(config)
+    if isinstance(out.get("actions"), dict):
+        out["actions"] = {k: v for k, v in out["actions"].items() if k in (action, "refine")}
+    return out
 
 
 def write_shard(path: Path, name: str, label: int, action: str,
@@ -339,7 +351,7 @@ def write_shard(path: Path, name: str, label: int, action: str,
         )
     meta = {
         "format": FORMAT_VERSION, "object": name, "label": label, "action": action,
-        "repetitions": len(records), "config": shard_config(cfg),
+        "repetitions": len(records), "config": shard_config(cfg, action),
         "errors": [rec["info"]["error"] for rec in records],
         "seg_phases": phases, "seg_events": events,
     }
@@ -412,7 +424,8 @@ def _shard_meta(path: Path) -> dict[str, Any] | None:
 
 def _same_config(meta: dict[str, Any] | None, cfg: DictConfig) -> bool:
     return (meta is not None and meta.get("format") == FORMAT_VERSION
-            and meta.get("config") == _jsonable(shard_config(cfg)))
+            and relevant_config(meta.get("config", {}), meta.get("action", ""))
+            == _jsonable(shard_config(cfg, meta.get("action"))))
 
 
 def shard_complete(path: Path, cfg: DictConfig, repetitions: int) -> bool:

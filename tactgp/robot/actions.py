@@ -115,19 +115,61 @@ class PressOptions(GraspOptions):
         contact_height: sensor-centre height above the object's base (m); None: h / 2.
         press_time: time from the extra closing to the "after" window (s).
         window: length of the "before" and "after" windows (s).
-        timestep: 0.5 ms. At 1 ms a squeezed stiff object (pads >= 3900 N/m) could fall
-            into a limit cycle, rattling between A and B/C at about 28 Hz with the
-            contacts opening every cycle (|f_res| swinging 0-25 N): the window means, and
-            so S, halved. It started whenever light contact had left 4-6 N of preload (a
-            push across the table, a yaw error); at 0.5 ms and 0.25 ms the same presses
-            held still (force std 0.02 N, S within 3 % of the error-free press).
+        pad_solimp: contact impedance (MuJoCo solimp) of the objects' pad surfaces (pad
+            plates and their ridges, :func:`_pad_geoms`) from light contact to the end of
+            the "after" window; restored afterwards (also on failure). None keeps
+            :data:`tactgp.robot.objects.SURFACE_SOLIMP`. A numerical-accuracy choice for
+            the one action whose feature is a force at a fixed closure: MuJoCo's soft
+            contact, a regularisation of the rigid pad surface, sits in series with the
+            pad spring. With the surfaces' (0.95, 0.99) a smooth pad sank 0.52 mm into
+            the dome at 14.8 N on its one contact (~20 % of the squeeze), while a ridged
+            or knurled pad shares the load over 2-4 ridge contacts and read 3.6-6.5 %
+            stiffer, more than the 2.5-5 % between pads of a group: wood_bar_weighted
+            (K 3900 N/m) read 4.783 N > wood_block (4000) 4.703, glass_ribbed (7800)
+            8.630 > glass_block (8000) 8.479, metal_box_knurled (8200) 9.189 > metal_bar
+            (8400) 8.771, in every run. With (0.99, 0.9995) they read 5.066 < 5.158 and
+            9.414 < 9.528, 9.772 < 9.919 (4 presses each, E2's localisation error, CV
+            <= 0.05 %).
+        measure_timestep: physics timestep from light contact to the end of the "after"
+            window (s; the sensor period stays 3 ms, so it must divide it); None keeps
+            ``timestep``. The stiffer pad contact needs 0.25 ms: at 0.375 ms a squeezed
+            knurled pad rattled (metal_box_knurled: S 5.8-9.8 N over four presses, CV 25 %;
+            0.04 % at 0.25 ms). The approach and the closing to light contact keep
+            ``timestep`` and the surfaces' own contact, as do the release.
+        balance_speed: after light contact, under the stiff pad contact, the wrist turns
+            about the vertical at this rate (rad/s) until B and C press equally
+            (:func:`_balance_pinch`), then B and C back off and close to light contact
+            again (:func:`_reclose_pinch`); None: neither. B and C share one position and press
+            one rigid pad plate, so their split is set by how far their line is off the
+            face (0.14 mm at 0.16 degrees over their 50 mm) against the contact's own
+            compliance: the surfaces' soft contact absorbed it, the stiff one does not,
+            and the lighter finger could drop below the feature's 0.1 N contact threshold
+            (:func:`press` for the numbers). The turn needed after the touch refinement
+            was 0.0-0.16 degrees (20 objects x 4 presses).
+        balance_tolerance: B and C count as equal when they differ by less than this
+            fraction of their sum.
+        max_balance_angle: the largest turn (rad); the press goes on from there.
+        balance_samples: samples in the mean |f_res| the turn is judged on (the sensor
+            noise is 0.02 N per axis).
+        timestep: 0.5 ms, for the approach, closing and release. At 1 ms a squeezed
+            stiff object (pads >= 3900 N/m) could fall into a limit cycle, rattling
+            between A and B/C at about 28 Hz with the contacts opening every cycle
+            (|f_res| swinging 0-25 N): the window means, and so S, halved. It started
+            whenever light contact had left 4-6 N of preload (a push across the table, a
+            yaw error); at 0.5 ms and 0.25 ms the same presses held still.
     """
 
     extra_counts: int = 3
     contact_height: float | None = None
     press_time: float = 0.30
     window: float = 0.20
+    pad_solimp: tuple[float, float, float, float, float] | None = (0.99, 0.9995, 0.001, 0.5, 2.0)
+    measure_timestep: float | None = 0.00025
     timestep: float | None = 0.0005
+    balance_speed: float | None = math.radians(1.0)
+    balance_tolerance: float = 0.1
+    max_balance_angle: float = math.radians(2.0)
+    balance_samples: int = 3
 
 
 @dataclass(frozen=True)
@@ -521,6 +563,137 @@ def _release(run: _Runner, plan: _Plan, options: GraspOptions) -> None:
     run.move_wrist(_wrist_at(plan, hover_z), options.descend_speed)
 
 
+def _set_timestep(run: _Runner, timestep: float) -> None:
+    """Change the physics timestep within an action, keeping the sensor period."""
+    if not (math.isfinite(timestep) and timestep > 0):
+        raise InvalidInputError(f"timestep must be positive (s), got {timestep!r}")
+    steps = run.sensor.decimation(timestep)
+    if not math.isclose(steps * timestep, run.period, rel_tol=1e-6):
+        raise InvalidInputError(
+            f"timestep {timestep} s does not divide the sensor period {run.period} s"
+        )
+    run.sim.model.opt.timestep = timestep
+    run.steps = steps
+
+
+def _pad_geoms(model: mujoco.MjModel) -> np.ndarray:
+    """Ids of the objects' pad geoms (plates and ridges): object geoms off the object's
+    root body, i.e. on its pad bodies."""
+    owner = objects.geom_object_names(model)
+    on_pad = model.geom_bodyid != model.body_rootid[model.geom_bodyid]
+    return np.array([g for g in range(model.ngeom) if owner[g] is not None and on_pad[g]],
+                    dtype=int)
+
+
+def _check_solimp(solimp: Any) -> np.ndarray | None:
+    """``solimp`` as a MuJoCo solimp vector (dmin, dmax, width, midpoint, power), or None."""
+    if solimp is None:
+        return None
+    v = np.asarray(solimp, dtype=float)
+    if not (
+        v.shape == (5,) and np.all(np.isfinite(v)) and 0 < v[0] <= v[1] < 1 and v[2] > 0
+        and 0 < v[3] < 1 and v[4] >= 1
+    ):
+        raise InvalidInputError(
+            "pad_solimp must be (dmin, dmax, width, midpoint, power) with "
+            f"0 < dmin <= dmax < 1, width > 0, 0 < midpoint < 1, power >= 1; got {solimp!r}"
+        )
+    return v
+
+
+def _yaw_quat(quat: np.ndarray, angle: float) -> np.ndarray:
+    """``quat`` turned by ``angle`` (rad) about the world vertical."""
+    turn = np.array([math.cos(angle / 2), 0.0, 0.0, math.sin(angle / 2)])
+    out = np.zeros(4)
+    mujoco.mju_mulQuat(out, turn, quat)
+    return out
+
+
+def _check_balance(o: PressOptions) -> None:
+    """Reject balance options out of range."""
+    if o.balance_speed is None:
+        return
+    ok = (
+        math.isfinite(o.balance_speed) and o.balance_speed > 0
+        and math.isfinite(o.balance_tolerance) and 0 < o.balance_tolerance < 1
+        and math.isfinite(o.max_balance_angle) and 0 < o.max_balance_angle < math.pi / 4
+        and isinstance(o.balance_samples, int) and o.balance_samples >= 1
+    )
+    if not ok:
+        raise InvalidInputError(
+            "press balance needs balance_speed > 0 (rad/s), 0 < balance_tolerance < 1, "
+            "0 < max_balance_angle < pi/4 (rad) and balance_samples >= 1; got "
+            f"{o.balance_speed!r}, {o.balance_tolerance!r}, {o.max_balance_angle!r}, "
+            f"{o.balance_samples!r}"
+        )
+
+
+def _reclose_pinch(run: _Runner, plan: _Plan, o: PressOptions) -> dict[str, int]:
+    """Open B and C until neither touches, then close all to light contact again.
+
+    The first closing stopped only once the farther of B and C reached the threshold, the
+    nearer one having pushed their pad plate in meanwhile (foam_brick_weighted, 480 N/m:
+    C 2.9 N, 6 mm of the pad's 6 mm travel, when B reached 0.5 N): after the turn the two
+    share that preload, so they back off and close again from the balanced pose.
+    """
+    pair = ("B", "C")
+    idx = [FINGERS.index(f) for f in pair]
+    while np.any(np.linalg.norm(run.recorder.latest[idx], axis=1) > o.contact_force):
+        if run.counts["B"] <= plan.pre_counts:
+            break
+        for f in pair:
+            run.counts[f] = max(run.counts[f] - o.close_counts_per_tick, plan.pre_counts)
+        run.advance(GRIPPER_PERIOD)
+    return run.close_until(o.contact_force, o.contact_timeout, o.close_counts_per_tick)
+
+
+def _balance_pinch(run: _Runner, speed: float, tolerance: float, max_angle: float,
+                   samples: int) -> float:
+    """Turn the wrist about the vertical until B and C press equally; the turn (rad).
+
+    B and C share one position and press one rigid pad plate, so the share of each is set
+    by how far the pair's line is off the face (yaw x 50 mm) against the contact's own
+    compliance; the wrist turns at ``speed`` (rad/s) towards the lighter finger, judged
+    on the mean |f_res| over the last ``samples`` samples, until the difference is below
+    ``tolerance`` of the pair's sum, changes sign, or the turn reaches ``max_angle``.
+    Which way the turn moves a finger comes from the tip positions (the forward
+    kinematics), not from the object.
+    """
+    d = run.sim.data
+    sites = run.hand.site_index
+    ib, ic = FINGERS.index("B"), FINGERS.index("C")
+    tips = d.site_xpos[sites]
+    normal = tips[FINGERS.index("A")] - 0.5 * (tips[ib] + tips[ic])
+    normal[2] = 0.0
+    normal /= np.linalg.norm(normal)
+    axis = run.tool.pose()[0]
+    # inward (towards the object) motion of B minus C per radian of turn
+    lever = [float(np.dot(np.cross([0.0, 0.0, 1.0], tips[i] - axis), normal)) for i in (ib, ic)]
+    gain = lever[0] - lever[1]
+    if abs(gain) < 1e-6:
+        return 0.0
+    quat0 = run.quat.copy()
+    angle, step = 0.0, speed * run.period
+    recent: list[np.ndarray] = []
+    direction = 0.0
+    while abs(angle) < max_angle:
+        run.advance(run.period)
+        recent = [*recent[1 - samples:], np.linalg.norm(run.recorder.latest, axis=1)]
+        if len(recent) < samples:
+            continue
+        f = np.mean(recent, axis=0)
+        diff = f[ic] - f[ib]   # > 0: C presses harder, B must move in
+        if abs(diff) <= tolerance * (f[ib] + f[ic]):
+            break
+        want = math.copysign(1.0, diff / gain)
+        if direction and want != direction:
+            break
+        direction = want
+        angle += direction * step
+        run.quat = _yaw_quat(quat0, angle)
+    return angle
+
+
 def press(
     sim: Sim,
     tool: ToolDriver,
@@ -545,6 +718,26 @@ def press(
     first (:func:`tactgp.robot.refine.refine_estimate`; ``TactileRobot.press(...,
     refine=True)``, which :func:`tactgp.tasks.perceive.measure_stiffness` does).
 
+    That is not enough once the pad contact is stiff (``pad_solimp``): B and C push one
+    rigid plate on one slide joint, which cannot tilt, so whichever of the two is nearer
+    the face carries the plate's spring force and the other only what the contact's
+    compliance lets it share. rubber_grip_bar (950 N/m, 260 mm, heavy end), refined to
+    0.16 degrees of yaw (0.14 mm over B-C's 50 mm): light contact ended at B 2.18 N,
+    C 0.46 N (the surfaces' soft contact); under the stiff contact B took 3.3 N (its
+    pad 3.4 mm in, A's 0.8 mm, the rest held by the table's friction, the object rolling
+    0.5 degrees, turning 0.04) and C 0.03 N, under the feature's 0.1 N contact
+    threshold: S was the mean of A's 2.15 N and B's 1.11 N, 1.63 N instead of 1.31 N
+    (one press in four; CV 9.7 %). The object does not turn to share the load (the table's
+    friction holds it), so the press turns the wrist instead (``balance_speed``): after
+    the switch to the stiff contact it turns towards the lighter of B and C until the two
+    are equal. The same press turned 0.16 degrees and read B 1.47 N, C 1.53 N before
+    pressing and S 1.309 N. The turn shares the preload but keeps it: light contact ends
+    only when the farther finger reaches the threshold, the nearer having pushed the
+    plate in meanwhile (foam_brick_weighted, 480 N/m, after the refinement: C 2.9 N, the pad
+    6 mm in, at the end of its travel), and the pressed pad then bottomed out (S 0.764
+    against 0.675). So B and C then open until neither touches and close to light contact
+    again from the balanced pose (that press: B 0.51 N, C 0.74 N, S 0.675 N).
+
     Args:
         sim: the simulation.
         tool: moves the wrist.
@@ -555,31 +748,53 @@ def press(
 
     Returns:
         The raw signals; events: ``contact_counts`` and ``pressed_counts`` (per finger),
-        ``contact_height`` (sensor-centre height, m, world).
+        ``contact_height`` (sensor-centre height, m, world), ``balance_turn`` (the wrist's
+        turn about the vertical that balanced B and C, rad).
 
     Raises:
         RobotError: if the object is wider than the opening, too low, or not met.
+        InvalidInputError: if an option is out of range.
     """
     o = options if options is not None else PressOptions()
+    solimp = _check_solimp(o.pad_solimp)
+    _check_balance(o)
     plan = _plan(target, o)
     z = _contact_z(plan, o, o.contact_height)
+    m = sim.model
+    pads = _pad_geoms(m)
+    saved = m.geom_solimp[pads].copy()
     with _physics(sim, hand, o.timestep, tolerance=o.solver_tolerance):
-        run = _start(sim, tool, hand, sensor, plan, o)
-        contact = _grasp(run, plan, z, o)
-        run.recorder.mark("settle")
-        run.advance(o.settle_time)
-        run.recorder.mark("before")
-        run.advance(o.window)
-        run.recorder.mark("press")
-        run.counts = {f: min(c + o.extra_counts, gr.MAX_COUNT) for f, c in contact.items()}
-        pressed = dict(run.counts)
-        run.advance(o.press_time)
-        run.recorder.mark("after")
-        run.advance(o.window)
+        try:
+            run = _start(sim, tool, hand, sensor, plan, o)
+            contact = _grasp(run, plan, z, o)
+            if solimp is not None:
+                m.geom_solimp[pads] = solimp
+            closing_step = m.opt.timestep
+            if o.measure_timestep is not None:
+                _set_timestep(run, o.measure_timestep)
+            run.recorder.mark("settle")
+            turn = 0.0
+            if o.balance_speed is not None:
+                turn = _balance_pinch(run, o.balance_speed, o.balance_tolerance,
+                                      o.max_balance_angle, o.balance_samples)
+                contact = _reclose_pinch(run, plan, o)
+            run.advance(o.settle_time)
+            run.recorder.mark("before")
+            run.advance(o.window)
+            run.recorder.mark("press")
+            run.counts = {f: min(c + o.extra_counts, gr.MAX_COUNT) for f, c in contact.items()}
+            pressed = dict(run.counts)
+            run.advance(o.press_time)
+            run.recorder.mark("after")
+            run.advance(o.window)
+        finally:
+            m.geom_solimp[pads] = saved
+        _set_timestep(run, closing_step)
         _release(run, plan, o)
     return run.recorder.signals(
         "press",
-        {"contact_counts": contact, "pressed_counts": pressed, "contact_height": z},
+        {"contact_counts": contact, "pressed_counts": pressed, "contact_height": z,
+         "balance_turn": turn},
     )
 
 

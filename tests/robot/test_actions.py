@@ -11,7 +11,7 @@ import itertools
 import numpy as np
 import pytest
 
-from tactgp.errors import RobotError
+from tactgp.errors import InvalidInputError, RobotError
 from tactgp.robot import actions
 from tactgp.robot.objects import load_catalogue
 from tactgp.robot.sensors import SensorConfig, SensorModel
@@ -189,11 +189,13 @@ def test_lift_fails_clearly_after_max_tries_and_restores_options():
 
 @pytest.mark.parametrize("kind", ["press", "slide", "lift"])
 def test_actions_step_at_their_own_timestep_and_restore_the_model(kind):
-    """press at 0.5 ms, slide at 1 ms, lift at 0.75 ms (the sensor stays at 333.33 Hz);
-    the model's 0.5 ms, solver options and pad masses are back afterwards."""
+    """press at 0.5 ms (0.25 ms from light contact to the "after" window), slide at 1 ms,
+    lift at 0.75 ms (the sensor stays at 333.33 Hz); the model's 0.5 ms, solver options,
+    pad masses and surface impedances are back afterwards."""
     w = build_hand_world()
     m = w.sim.model
     before = (m.opt.timestep, m.opt.tolerance, m.opt.impratio, m.body_mass.copy())
+    solimp = m.geom_solimp.copy()
     seen = []
     step = w.sim.step
 
@@ -203,11 +205,78 @@ def test_actions_step_at_their_own_timestep_and_restore_the_model(kind):
 
     w.sim.step = recording_step
     sig = _run(kind, w, seed=1)
-    assert set(seen) == {{"press": 0.0005, "slide": 0.001, "lift": 0.00075}[kind]}
+    expected = {"press": {0.0005, 0.00025}, "slide": {0.001}, "lift": {0.00075}}[kind]
+    assert set(seen) == expected
     np.testing.assert_allclose(np.diff(sig.time), 0.003, atol=1e-9)
     assert (m.opt.timestep, m.opt.tolerance, m.opt.impratio) == before[:3]
     np.testing.assert_array_equal(m.body_mass, before[3])
+    np.testing.assert_array_equal(m.geom_solimp, solimp)
 
+
+def test_press_stiffens_only_the_pad_contacts_and_restores_them():
+    """From light contact on, the pad plates' and ridges' solimp is PressOptions.pad_solimp
+    (the core, table and fingertips keep theirs); restored afterwards, also on failure."""
+    w = build_hand_world(make_object(ridge_pitch=0.004, ridge_height=0.0004, ridge_width=0.001))
+    m = w.sim.model
+    pads = actions._pad_geoms(m)
+    assert len(pads) == 2 + 2 * make_object(
+        ridge_pitch=0.004, ridge_height=0.0004, ridge_width=0.001).n_ridges
+    others = np.setdiff1d(np.arange(m.ngeom), pads)
+    solimp = m.geom_solimp.copy()
+    seen = []
+    step = w.sim.step
+
+    def recording_step(n: int = 1) -> None:
+        seen.append((m.opt.timestep, m.geom_solimp[pads].copy(), m.geom_solimp[others].copy()))
+        step(n)
+
+    w.sim.step = recording_step
+    _run("press", w, seed=1)
+    stiff = np.array(actions.PressOptions().pad_solimp)
+    fine = [s for s in seen if s[0] == 0.00025]
+    assert fine and all(np.all(p == stiff) for _, p, _ in fine)
+    assert all(np.array_equal(o, solimp[others]) for _, _, o in seen)
+    assert all(np.array_equal(p, solimp[pads]) for t, p, _ in seen if t == 0.0005)
+    np.testing.assert_array_equal(m.geom_solimp, solimp)
+
+    def failing_step(n: int = 1) -> None:
+        if m.opt.timestep == 0.00025:
+            raise RobotError("stop")
+        step(n)
+
+    w.sim.step = failing_step
+    with pytest.raises(RobotError, match="stop"):
+        _run("press", w, seed=1)
+    np.testing.assert_array_equal(m.geom_solimp, solimp)
+    assert m.opt.timestep == 0.0005
+    with pytest.raises(InvalidInputError, match="pad_solimp"):
+        _run("press", w, options=actions.PressOptions(pad_solimp=(0.99, 1.2, 0.001, 0.5, 2)))
+
+
+@pytest.mark.parametrize("yaw_error", [0.3, -0.3])
+def test_press_turns_the_wrist_until_b_and_c_share_the_plate(yaw_error):
+    """The estimate 0.3 degrees off in yaw (0.26 mm over B-C's 50 mm): without the turn
+    the finger nearer the face carries the stiffly contacted pad plate and the other
+    less than a fifth of that (0.03-0.5 N against 3 N); the press turns the wrist
+    against the error until B and C press within 10 % of their sum (20 % allowed after
+    the settling)."""
+    w = build_hand_world(make_object(stiffness=1000.0))
+    true = w.estimate()
+    est = ObjectEstimate(centre=true.centre, size=true.size,
+                         yaw=true.yaw + np.radians(yaw_error))
+
+    def before(options):
+        w = build_hand_world(make_object(stiffness=1000.0))
+        sig = actions.press(w.sim, w.tool, w.hand, SensorModel(seed=3), est, options)
+        return _mean_fres(sig, "before"), np.degrees(sig.events["balance_turn"])
+
+    f, turn = before(actions.PressOptions())
+    assert min(f[1], f[2]) > 0.5 and abs(f[1] - f[2]) < 0.2 * (f[1] + f[2]), f
+    assert np.sign(turn) == -np.sign(yaw_error) and 0.05 < abs(turn) < 2 * abs(yaw_error), turn
+    f, turn = before(actions.PressOptions(balance_speed=None))
+    assert turn == 0.0 and min(f[1], f[2]) < 0.2 * max(f[1], f[2]), f
+    with pytest.raises(InvalidInputError, match="balance"):
+        before(actions.PressOptions(balance_tolerance=1.5))
 
 def test_impossible_requests_raise_robot_error():
     w = build_hand_world()

@@ -65,14 +65,15 @@ def test_refine_raises_where_nothing_is_touched() -> None:
 
 
 def test_refined_press_survives_a_yaw_error_that_breaks_the_pinch() -> None:
-    """rubber_grip_bar 1 degree off: the plain pinch press reads S > 5 x (B or C short of
-    the face, the pad behind the other bottoms out); refined, S is within 2 % of the
-    press from the true pose."""
+    """rubber_grip_bar 1 degree off: the plain pinch press (without the press's own B/C
+    balancing turn, which alone brings it to +5 %) reads S > 5 x (B or C short of the
+    face, the pad behind the other bottoms out); refined, S is within 2 % of the press
+    from the true pose."""
     name = "rubber_grip_bar"
     exact = measure_stiffness(_robot(name), _robot(name).true_estimate(name), refine=False)
     robot = _robot(name)
     off = _off(robot.true_estimate(name), 0.0, 0.0, np.radians(-1.0))
-    plain = measure_stiffness(robot, off, refine=False)
+    plain = measure_stiffness(robot, off, PressOptions(balance_speed=None), refine=False)
     assert plain.stiffness > 5 * exact.stiffness
     robot = _robot(name)
     refined = measure_stiffness(robot, _off(robot.true_estimate(name), 0.0, 0.0, np.radians(-1.0)))
@@ -82,9 +83,11 @@ def test_refined_press_survives_a_yaw_error_that_breaks_the_pinch() -> None:
 
 def test_stiff_press_does_not_rattle_after_a_pushed_contact() -> None:
     """glass_block, the estimate 1 mm off across the width, no refinement: light contact
-    pushes the object and leaves 2-5 N of preload. At the old 1 ms timestep the object
-    then rattled between the fingers (|f_res| 0-25 N) and S halved (4.65 N against 8.48 N);
-    at the press's 0.5 ms S is within 1 % of the exact press and the force holds still."""
+    pushes the object and leaves 2-5 N of preload. The old press (1 ms throughout, the
+    surfaces' soft contact, no B/C balancing) then rattled between the fingers (|f_res|
+    0-25 N) and S halved (4.65 N against 8.48 N); the press's own settings (0.5 ms
+    closing, 0.25 ms and the stiff pad contact from light contact on) keep S within 1 % of
+    the exact press and the force still."""
     name = "glass_block"
     exact = measure_stiffness(_robot(name), _robot(name).true_estimate(name), refine=False)
     robot = _robot(name)
@@ -96,5 +99,7 @@ def test_stiff_press_does_not_rattle_after_a_pushed_contact() -> None:
     assert np.linalg.norm(s.forces[:, :, i0:i1], axis=1).std(axis=1).max() < 0.1
     robot = _robot(name)
     coarse = measure_stiffness(robot, _off(robot.true_estimate(name), 0.0, 0.001, 0.0),
-                               PressOptions(timestep=0.001), refine=False)
+                               PressOptions(timestep=0.001, measure_timestep=None,
+                                            pad_solimp=None, balance_speed=None),
+                               refine=False)
     assert coarse.stiffness < 0.7 * exact.stiffness

@@ -7,8 +7,6 @@ Real robot actions, no mocks. The default run checks one object per property gro
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 import pytest
 
@@ -42,8 +40,6 @@ COM_OBJECTS = ("foam_block", "sponge_bar", "plastic_case")
 #: ... and -15, +15, +20, -25, +35, -30 (a heavy low-friction bar), +40 mm under slow.
 COM_OBJECTS_SLOW = ("rubber_mat", "wood_block_ribbed", "glass_ribbed", "foam_brick_weighted",
                     "rubber_grip_bar", "metal_bar", "wood_bar_weighted")
-#: The catalogue's stiffness groups (N/m): foam, rubber, plastic, wood, hard.
-STIFFNESS_GROUPS = (500.0, 1000.0, 2100.0, 4000.0, 8100.0)
 CATALOGUE = load_catalogue()
 
 
@@ -128,7 +124,7 @@ def _check_stiffness(runs: dict[str, np.ndarray]) -> None:
         assert cv < 0.05, (name, s)
     means = {n: s.mean() for n, s in runs.items()}
     by_stiffness = sorted(means, key=lambda n: CATALOGUE[n].stiffness)
-    assert [means[n] for n in by_stiffness] == sorted(means.values()), means
+    assert np.all(np.diff([means[n] for n in by_stiffness]) > 0), means
 
 
 def test_stiffness_orders_one_object_per_group() -> None:
@@ -147,25 +143,13 @@ def test_stiffness_is_repeatable_under_the_localisation_error() -> None:
 @pytest.mark.slow
 def test_stiffness_orders_the_catalogue() -> None:
     """All 20 objects, 4 presses each under the localisation error (own placement and
-    noise): CV < 5 % each; groups strictly ordered, and the rank correlation with the pad
-    stiffness above 0.95. Not strictly within a group: pads there differ by 2.5-5 %, and a
-    ridged or knurled pad reads 3.5-6.5 % high on pads >= 3900 N/m, because the dome then
-    rests on 2-4 ridge contacts instead of one and MuJoCo's soft contact, in series with
-    the pad (0.5 mm of penetration at 15 N on one contact), is that much stiffer."""
-    from scipy.stats import spearmanr
-
-    runs = _stiffness_runs(list(CATALOGUE), 4, localisation_error=True)
-    for name, s in runs.items():
-        assert s.std() / s.mean() < 0.05, (name, s)
-    groups: dict[float, list[float]] = {}
-    for name, s in runs.items():
-        level = min(STIFFNESS_GROUPS, key=lambda g: abs(np.log(CATALOGUE[name].stiffness / g)))
-        groups.setdefault(level, []).append(s.mean())
-    levels = sorted(groups)
-    for soft, hard in itertools.pairwise(levels):
-        assert max(groups[soft]) < min(groups[hard]), (soft, hard, groups)
-    rho = spearmanr([CATALOGUE[n].stiffness for n in runs], [s.mean() for s in runs.values()])
-    assert rho.statistic > 0.95
+    noise): CV < 5 % each and the means strictly ordered by pad stiffness, within the
+    groups too, where pads differ by 2.5-5 %. Two things in the press make that hold: the
+    stiff pad contact from light contact on (with the surfaces' soft one a ridged or
+    knurled pad read 3.5-6.5 % high on pads >= 3900 N/m) and the wrist's turn that
+    balances B and C on their one pad plate (without it rubber_grip_bar once read 1.62
+    instead of 1.31, C having dropped out)."""
+    _check_stiffness(_stiffness_runs(list(CATALOGUE), 4, localisation_error=True))
 
 
 def test_texture_measurement_returns_both_descriptors() -> None:
