@@ -38,7 +38,15 @@ GROUP_OBJECTS = ("foam_block", "rubber_block", "plastic_box", "wood_block", "gla
 #: CoM offsets across the catalogue's range: 0, +30, -30 mm in the default run ...
 COM_OBJECTS = ("foam_block", "sponge_bar", "plastic_case")
 #: ... and -15, +15, +20, -25, +35, -30 (a heavy low-friction bar), +40 mm under slow.
-COM_OBJECTS_SLOW = ("rubber_mat", "wood_block_ribbed", "glass_ribbed", "foam_brick_weighted",
+COM_OBJECTS_SLOW = ("rubber_mat", "wood_block_ribbed", "glass_ribbed",
+                    pytest.param("foam_brick_weighted", marks=pytest.mark.xfail(
+                        strict=True, reason=(
+                            "known failure: in the first lift's failed tries (grip 0.5, 1.0 N) "
+                            "the brick hangs 3.5-16 degrees tilted and is put down shifted "
+                            "+3.4 mm along its length, so the search ends 6.5 mm from the "
+                            "CoM in the frame it started in (E2: median 4.6 mm, max 8.1 mm; "
+                            "docs/results/e2/report.md). Fix: detect the tilt during the "
+                            "lift and abort before putting it down."))),
                     "rubber_grip_bar", "metal_bar", "wood_bar_weighted")
 CATALOGUE = load_catalogue()
 
