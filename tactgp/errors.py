@@ -29,3 +29,13 @@ class RobotError(TactgpError, RuntimeError):
 
 class PhysicsDivergenceError(RobotError):
     """The simulation diverged (MuJoCo warning, NaN/inf in the state); no data is returned."""
+
+
+class ActionFailedError(RobotError):
+    """An exploratory action failed on an object during an active loop.
+
+    A ``sample`` callable raises it to end :func:`tactgp.tasks.learn.learn_objects` early
+    (``stopped_by = "action_failed"``) or to stop examining one object in
+    :func:`tactgp.tasks.recognise.discriminate` / ``search_target`` (decided on the belief
+    so far), instead of aborting the whole run.
+    """

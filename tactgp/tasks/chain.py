@@ -45,7 +45,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from tactgp.acquisition.learning import DEFAULT_PROPERTY_NAMES
-from tactgp.errors import ConfigError, RobotError
+from tactgp.errors import ActionFailedError, ConfigError, RobotError
 from tactgp.logging import RobotLogger
 from tactgp.robot.objects import load_catalogue
 from tactgp.robot.refine import RefineOptions
@@ -87,12 +87,16 @@ def robot_sampler(
 
     Properties: stiffness (one press, S), texture (one slide, the chosen descriptor), com
     (one CoM search, eta); each first re-centres the gripper on the object by touch
-    (``refine``: options of :func:`tactgp.robot.refine.refine_estimate`).
-    ``on_sample(i, property, features, seconds)`` is called after each.
+    (``refine``: options of :func:`tactgp.robot.refine.refine_estimate`), and the refined
+    pose becomes the object's estimate for its next action (objects move a little when
+    lifted and put down; starting each touch from the last refined pose keeps the
+    correction small). ``on_sample(i, property, features, seconds)`` is called after each.
 
     Raises:
-        RobotError: the action failed (from the robot).
+        ActionFailedError: the action failed on the robot (the loops then stop sampling
+            that object or end learning early, instead of aborting).
     """
+    estimates = list(estimates)
     if texture_descriptor not in DESCRIPTORS:
         raise ConfigError(f"texture_descriptor must be one of {DESCRIPTORS}, "
                           f"got {texture_descriptor!r}")
@@ -100,16 +104,27 @@ def robot_sampler(
     def sample(i: int, prop: str) -> np.ndarray:
         est = estimates[i]
         start = time.perf_counter()
-        if prop == "stiffness":
-            x = np.array([measure_stiffness(robot, est, refine=refine).stiffness])
-        elif prop == "texture":
-            t = measure_texture(robot, est, descriptor=texture_descriptor, refine=refine)
-            x = t.paper if texture_descriptor == "paper" else t.extended
-        elif prop == "com":
-            x = np.array([measure_com(robot, est, gamma=com_gamma, refine=refine).eta])
-        else:
+        if prop not in DEFAULT_PROPERTY_NAMES:
             raise ConfigError(f"unknown property {prop!r}; properties are "
                               f"{DEFAULT_PROPERTY_NAMES}")
+        try:
+            if prop == "stiffness":
+                m = measure_stiffness(robot, est, refine=refine)
+                x, refined = np.array([m.stiffness]), m.signals.events.get("refined_estimate")
+            elif prop == "texture":
+                t = measure_texture(robot, est, descriptor=texture_descriptor, refine=refine)
+                x = t.paper if texture_descriptor == "paper" else t.extended
+                refined = t.signals.events.get("refined_estimate")
+            else:
+                c = measure_com(robot, est, gamma=com_gamma, refine=refine)
+                x, refined = np.array([c.eta]), c.frame
+        except RobotError as exc:
+            raise ActionFailedError(f"{prop} on object {i}: {exc}") from exc
+        if isinstance(refined, dict):
+            refined = ObjectEstimate(centre=np.asarray(refined["centre"]),
+                                     size=np.asarray(refined["size"]), yaw=refined["yaw"])
+        if refined is not None:
+            estimates[i] = refined
         x = np.asarray(x, dtype=np.float64)
         if on_sample is not None:
             on_sample(i, prop, x, time.perf_counter() - start)
@@ -421,7 +436,8 @@ def _recognise(cfg, robot, estimates, report, scene, learning, learned, unknown,
                 out = discriminate(sample, j, model, cfg.acquisition.action,
                                    threshold=float(rc.threshold), max_actions=int(rc.max_actions),
                                    prior_correction=bool(rc.prior_correction), step=step)
-                decision = learned[out.decision]
+                decision = (None if out.steps == 0 and out.stopped_by == "action_failed"
+                            else learned[out.decision])
                 row.update(decision=decision, steps=out.steps, actions=" ".join(out.actions),
                            belief=float(out.beliefs[-1].max()), stopped_by=out.stopped_by,
                            correct=truth is not None and decision == truth)
@@ -434,10 +450,12 @@ def _recognise(cfg, robot, estimates, report, scene, learning, learned, unknown,
                     max_actions=int(rc.max_actions),
                     prior_correction=bool(rc.prior_correction), step=step)
                 is_target = truth == learned[target]
-                row.update(decision="target" if out.is_target else "non-target",
+                row.update(decision=(None if out.steps == 0 else
+                                     "target" if out.is_target else "non-target"),
                            steps=out.steps, actions=" ".join(out.actions),
                            belief=float(out.p_target[-1]), stopped_by=out.stopped_by,
-                           correct=out.is_target == is_target, unknown=truth in unknown)
+                           correct=out.steps > 0 and out.is_target == is_target,
+                           unknown=truth in unknown)
                 trace = np.stack([1 - out.p_target, out.p_target], axis=1)
             step += out.steps
         except RobotError as exc:
@@ -479,6 +497,8 @@ def summary_text(result: ChainResult) -> str:
         lines.append(f"learning: {len(result.learning.samples)} samples "
                      f"({result.learning.n_start} one-shot start); mean entropy "
                      f"{h[0]:.3f} -> {h[-1]:.3f} nats")
+        if result.learning.stopped_by == "action_failed":
+            lines.append(f"learning ended early, an action failed: {result.learning.failure}")
     lines.append(f"{'true object':<22} {'decision':<22} {'steps':>5}  actions")
     for r in result.rows:
         lines.append(f"{r['true_object'] or '(no match)':<22} {r['decision']!s:<22} "

@@ -62,7 +62,7 @@ from omegaconf import DictConfig
 from tactgp.acquisition import LearningState, pair_entropy, select_discrete
 from tactgp.acquisition.learning import ACTION_ALIASES, DEFAULT_PROPERTY_NAMES
 from tactgp.config import factory
-from tactgp.errors import ConfigError, InvalidInputError
+from tactgp.errors import ActionFailedError, ConfigError, InvalidInputError
 
 #: One action on one object: (object index, property name) -> its feature vector.
 SampleFn = Callable[[int, str], np.ndarray]
@@ -127,7 +127,10 @@ class LearnResult:
             without a test set).
         property_accuracy: Per property name, per record, its classifier's test
             accuracy (empty without a test set).
-        stopped_by: "budget" or "entropy".
+        stopped_by: "budget", "entropy" or "action_failed" (``sample`` raised
+            :class:`~tactgp.errors.ActionFailedError` on a chosen sample; ``failure``
+            says why).
+        failure: the message of that error, else None.
     """
 
     property_names: tuple[str, ...]
@@ -140,6 +143,7 @@ class LearnResult:
     accuracy: list[float] = field(default_factory=list)
     property_accuracy: dict[str, list[float]] = field(default_factory=dict)
     stopped_by: str = "budget"
+    failure: str | None = None
 
     @property
     def mean_entropy(self) -> list[float]:
@@ -483,7 +487,11 @@ def learn_objects(
         s = state()
         acqf = make_acquisition(s)
         i, k = (int(v) for v in s.choices()[select_discrete(acqf)].long().tolist())
-        add(i, k)
+        try:
+            add(i, k)
+        except ActionFailedError as exc:
+            result.stopped_by, result.failure = "action_failed", str(exc)
+            break
         refits[k] += 1
         retune = refits[k] % retune_every == 0
         refit(k, warm_from=None if retune else tuned[k])

@@ -61,7 +61,7 @@ from omegaconf import DictConfig
 from tactgp.acquisition import RecognitionState, confusion_matrices, select_discrete
 from tactgp.acquisition.action import update_belief
 from tactgp.config import factory
-from tactgp.errors import ConfigError, InvalidInputError
+from tactgp.errors import ActionFailedError, ConfigError, InvalidInputError
 from tactgp.tasks.learn import (
     Classifier,
     ClassifierFactory,
@@ -276,7 +276,8 @@ class DiscriminationResult:
         steps: The actions taken.
         beliefs: `(steps + 1) x N` the belief before the first action and after each.
         actions: The property of each action, in order.
-        stopped_by: "threshold" or "max_actions".
+        stopped_by: "threshold", "max_actions" or "action_failed" (``sample`` raised
+            :class:`~tactgp.errors.ActionFailedError`: decided on the belief so far).
     """
 
     decision: int
@@ -324,16 +325,22 @@ def discriminate(
     belief = torch.full((model.n_classes,), 1.0 / model.n_classes, dtype=torch.float64)
     counts = torch.zeros(len(model.property_names), dtype=torch.float64)
     beliefs, actions = [belief], []
+    failed = False
     while belief.max() <= threshold and len(actions) < max_actions:
-        k, belief = _act(sample, obj, model, make_acquisition, belief, counts,
-                         step + len(actions), prior_correction)
+        try:
+            k, belief = _act(sample, obj, model, make_acquisition, belief, counts,
+                             step + len(actions), prior_correction)
+        except ActionFailedError:
+            failed = True
+            break
         counts[k] += 1
         beliefs.append(belief)
         actions.append(model.property_names[k])
     return DiscriminationResult(
         decision=int(belief.argmax()), steps=len(actions),
         beliefs=torch.stack(beliefs).numpy(), actions=actions,
-        stopped_by="threshold" if belief.max() > threshold else "max_actions",
+        stopped_by=("action_failed" if failed else
+                    "threshold" if belief.max() > threshold else "max_actions"),
     )
 
 
@@ -413,14 +420,21 @@ def search_target(
         belief = torch.full((2,), 0.5, dtype=torch.float64)
         counts = torch.zeros(len(model.property_names), dtype=torch.float64)
         trace, actions = [0.5], []
+        failed = False
         while lower <= belief[TARGET] <= upper and len(actions) < max_actions:
-            k, belief = _act(sample, obj, model, make_acquisition, belief, counts, step,
-                             prior_correction)
+            try:
+                k, belief = _act(sample, obj, model, make_acquisition, belief, counts, step,
+                                 prior_correction)
+            except ActionFailedError:
+                failed = True
+                break
             step += 1
             counts[k] += 1
             trace.append(float(belief[TARGET]))
             actions.append(model.property_names[k])
-        if belief[TARGET] > upper:
+        if failed:
+            stopped_by = "action_failed"
+        elif belief[TARGET] > upper:
             stopped_by = "target_threshold"
         elif belief[TARGET] < lower:
             stopped_by = "non_target_threshold"

@@ -201,3 +201,25 @@ def test_bad_inputs_name_the_value() -> None:
     with pytest.raises(InvalidInputError, match="'texture'"):
         learn_objects(lambda i, p: confident(i, 2), 2, ProbaStub, learning("entropy"),
                       budget=6, test_set=missing_texture)
+
+
+def test_a_failed_chosen_action_ends_learning_early() -> None:
+    """ActionFailedError from ``sample`` after the start: the loop stops, keeping what it
+    has, with stopped_by "action_failed" and the message."""
+    from tactgp.errors import ActionFailedError
+
+    rng = np.random.default_rng(0)
+    calls = []
+
+    def sample(i: int, prop: str) -> np.ndarray:
+        calls.append((i, prop))
+        if len(calls) > 8:
+            raise ActionFailedError(f"{prop} on object {i}: slipped")
+        return np.array([i + 0.1 * rng.normal()])
+
+    cfg = compose_config()
+    result = learn_objects(sample, 3, cfg.model.classification, cfg.acquisition.learning,
+                           properties=["stiffness", "com"], budget=12)
+    assert result.stopped_by == "action_failed" and "slipped" in result.failure
+    assert len(result.samples) == 8 and len(calls) == 9
+    assert result.n_samples[-1] == 8

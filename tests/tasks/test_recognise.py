@@ -97,6 +97,25 @@ def test_discrimination_stops_after_seven_actions() -> None:
     assert np.allclose(out.beliefs, 1 / 3) and out.decision == 0
 
 
+def test_a_failed_action_decides_on_the_belief_so_far() -> None:
+    """ActionFailedError on the second action: one update (0.8, 0.1, 0.1) stands, the
+    decision is its argmax, stopped_by "action_failed"."""
+    from tactgp.errors import ActionFailedError
+
+    model = stub_model({"stiffness": (CONFIDENT, [0, 1, 2])})
+    calls = []
+
+    def observe(o, p):
+        calls.append(p)
+        if len(calls) > 1:
+            raise ActionFailedError("press on o: slipped")
+        return np.array([0.8, 0.1, 0.1])
+
+    out = discriminate(observe, "o", model, action())
+    assert out.stopped_by == "action_failed" and out.steps == 1 and out.decision == 0
+    assert out.beliefs[-1].tolist() == pytest.approx([0.8, 0.1, 0.1])
+
+
 def test_cmum_first_takes_the_less_confused_property() -> None:
     # Texture's training outputs are confident (c_ii = 0.9), stiffness's near uniform:
     # U_texture < U_stiffness, so CMUM slides first; the slide gives b(o_2) = 0.92 > 0.9,
