@@ -1,7 +1,9 @@
 # tactgp's primary config. Each selection point is a config group; swap one with a
 # one-word override, e.g. `make demo ARGS="acquisition/probe=ivr"`.
 defaults:
-  - model/regression: exact
+  - model/regression: incremental  # fixed hyperparameters, rank-one updates: ~2 s per
+                                   # exploration (exact, MLE after every probe: ~1 min;
+                                   # E1 compares strategies with it: experiment/e1.yaml)
   - model/classification: ova
   - acquisition/probe: max_variance
   - acquisition/learning: entropy
