@@ -6,6 +6,7 @@ model:
   classification:
     _target_: tactgp.models.OneVsAllGPC
     _partial_: true
+    prior_mean: zero
 acquisition:
   probe:
     _target_: tactgp.acquisition.MaxPosteriorVariance
@@ -39,6 +40,8 @@ scene:
 robot:
   sensor_noise: 0.02
   seed: 1
+  refine_max_yaw_deg: 15.0
+  refine_max_shift: 0.015
 explore:
   probe_mode: geometric
   directions:
@@ -60,10 +63,35 @@ explore:
     outputscale: 0.026
     noise: 9.0e-06
 localisation:
-  bandwidth: 0.12
+  method: tactile
+  bandwidth: null
   min_cluster_size: 5
+  merge_distance: 0.125
+  fit_tolerance: 0.008
+  free_margin: 0.01
+  min_inlier_fraction: 0.8
+  dome_radius: 0.01
+learn:
+  properties:
+  - stiffness
+  - texture
+  - com
+  budget: 30
+  retune_every: 1
+  texture_descriptor: extended
+  com_gamma: 0.9
+recognise:
+  task: discriminate
+  layout_seed: 1000
+  threshold: 0.9
+  max_actions: 7
+  prior_correction: true
+  target: null
+  n_unknown: 2
+  target_threshold: 0.9
+  non_target_threshold: 0.1
 run:
-  dir: runs/explore/2026-12-14_21-18-59
+  dir: runs/explore/2026-12-14_23-37-46
   name: explore
   rerun: true
 e2:
@@ -87,10 +115,10 @@ e2:
   localisation_error:
     along_std: 0.002
     along_max: 0.004
-    across_std: 0.0005
-    across_max: 0.001
-    yaw_std: 0.004363323129985824
-    yaw_max: 0.008726646259971648
+    across_std: 0.0025
+    across_max: 0.005
+    yaw_std: 0.04363323129985824
+    yaw_max: 0.08726646259971647
   com:
     rule: force_difference
     gamma: 1.0
