@@ -47,6 +47,7 @@ from omegaconf import DictConfig, OmegaConf
 from tactgp.acquisition.learning import DEFAULT_PROPERTY_NAMES
 from tactgp.errors import ActionFailedError, ConfigError, RobotError
 from tactgp.logging import RobotLogger
+from tactgp.perception.localisation import CENTRE_TOLERANCE, YAW_TOLERANCE
 from tactgp.robot.objects import load_catalogue
 from tactgp.robot.refine import RefineOptions
 from tactgp.robot.robot import TactileRobot
@@ -430,7 +431,11 @@ def _recognise(cfg, robot, estimates, report, scene, learning, learned, unknown,
     rows = []
     for j in range(len(estimates)):
         truth = names2[j]  # None: a cluster no true object was matched to
-        row = {"object": j, "true_object": truth, "localised": True}
+        o = report["objects"][j]
+        row = {"object": j, "true_object": truth, "localised": True,
+               "within_tolerance": bool(truth is not None
+                                        and o["centre_error"] <= CENTRE_TOLERANCE
+                                        and o["yaw_error"] <= YAW_TOLERANCE)}
         try:
             if target is None:
                 out = discriminate(sample, j, model, cfg.acquisition.action,
@@ -478,8 +483,8 @@ def _recognise(cfg, robot, estimates, report, scene, learning, learned, unknown,
 
 
 def _write_decisions(path: Path, rows: list[dict]) -> None:
-    keys = ["object", "true_object", "localised", "decision", "correct", "steps", "actions",
-            "belief", "stopped_by", "unknown"]
+    keys = ["object", "true_object", "localised", "within_tolerance", "decision", "correct",
+            "steps", "actions", "belief", "stopped_by", "unknown"]
     with path.open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=keys, extrasaction="ignore")
         w.writeheader()
@@ -509,6 +514,8 @@ def summary_text(result: ChainResult) -> str:
                  f"objects right (accuracy {result.accuracy:.0%}); mean steps "
                  f"{np.mean(steps) if steps else float('nan'):.1f}; "
                  f"{sum(not r['localised'] for r in true_rows)} not localised, "
+                 f"{sum(r['localised'] and not r.get('within_tolerance', True) for r in true_rows)}"
+                 " localised beyond 30 mm / 15 deg, "
                  f"{sum(r['decision'] is None and r['localised'] for r in true_rows)} with "
                  f"failed actions, {len(result.rows) - len(true_rows)} extra cluster(s)")
     return "\n".join(lines)
