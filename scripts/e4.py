@@ -282,28 +282,34 @@ def timing_line(settings: dict[str, Any]) -> str:
             "machine; each group re-learns its ATOL model first).")
 
 
-def summarise(results: list[dict[str, Any]], settings: dict[str, Any]) -> list[dict[str, Any]]:
-    """Decision accuracy and steps per belief update and selector."""
+def grouped_rows(results: list[dict[str, Any]], settings: dict[str, Any]):
+    """``(update, selector, rows)`` for every belief update and selector with rows (E4's
+    and E5's summaries)."""
     rows = [r for res in results for r in res["rows"]]
-    out = []
     for update in settings["belief_updates"]:
         for selector in settings["selectors"]:
             rr = [r for r in rows if r["update"] == update and r["selector"] == selector]
-            if not rr:
-                continue
-            seen = [r for r in rr if r.get("localised", True)]
-            steps = np.array([r["steps"] for r in seen])
-            out.append({
-                "update": update, "selector": selector, "decisions": len(rr),
-                "accuracy": float(np.mean([r["correct"] for r in rr])),
-                "not_localised": len(rr) - len(seen),
-                "accuracy_localised": float(np.mean([r["correct"] for r in seen]))
-                if seen else float("nan"),
-                "mean_steps": float(steps.mean()) if seen else float("nan"),
-                "std_steps": float(steps.std()) if seen else float("nan"),
-                "at_max_actions": float(np.mean([r["stopped_by"] == "max_actions"
-                                                 for r in seen])) if seen else float("nan"),
-            })
+            if rr:
+                yield update, selector, rr
+
+
+def summarise(results: list[dict[str, Any]], settings: dict[str, Any]) -> list[dict[str, Any]]:
+    """Decision accuracy and steps per belief update and selector."""
+    out = []
+    for update, selector, rr in grouped_rows(results, settings):
+        seen = [r for r in rr if r.get("localised", True)]
+        steps = np.array([r["steps"] for r in seen])
+        out.append({
+            "update": update, "selector": selector, "decisions": len(rr),
+            "accuracy": float(np.mean([r["correct"] for r in rr])),
+            "not_localised": len(rr) - len(seen),
+            "accuracy_localised": float(np.mean([r["correct"] for r in seen]))
+            if seen else float("nan"),
+            "mean_steps": float(steps.mean()) if seen else float("nan"),
+            "std_steps": float(steps.std()) if seen else float("nan"),
+            "at_max_actions": float(np.mean([r["stopped_by"] == "max_actions"
+                                             for r in seen])) if seen else float("nan"),
+        })
     return out
 
 

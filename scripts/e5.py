@@ -177,34 +177,29 @@ def run_group(settings: dict[str, Any], group: int) -> dict[str, Any]:
 def summarise(results: list[dict[str, Any]], settings: dict[str, Any]) -> list[dict[str, Any]]:
     """Per belief update and selector: accuracy and steps for the target, all
     non-targets, and the known and unknown non-targets apart."""
-    rows = [r for res in results for r in res["rows"]]
     out = []
-    for update in settings["belief_updates"]:
-        for selector in settings["selectors"]:
-            rr = [r for r in rows if r["update"] == update and r["selector"] == selector]
-            if not rr:
-                continue
+    for update, selector, rr in e4.grouped_rows(results, settings):
 
-            def of(kinds: tuple[str, ...], key: str, rr=rr) -> float:
-                # steps: of the objects examined; accuracy: missed objects count as wrong
-                vals = [r[key] for r in rr if r["kind"] in kinds
-                        and (key != "steps" or r.get("localised", True))]
-                return float(np.mean(vals)) if vals else float("nan")
+        def of(kinds: tuple[str, ...], key: str, rr=rr) -> float:
+            # steps: of the objects examined; accuracy: missed objects count as wrong
+            vals = [r[key] for r in rr if r["kind"] in kinds
+                    and (key != "steps" or r.get("localised", True))]
+            return float(np.mean(vals)) if vals else float("nan")
 
-            out.append({
-                "update": update, "selector": selector,
-                "targets": sum(r["kind"] == "target" for r in rr),
-                "non_targets": sum(r["kind"] != "target" for r in rr),
-                "target_accuracy": of(("target",), "correct"),
-                "non_target_accuracy": of(("known", "unknown"), "correct"),
-                "known_non_target_accuracy": of(("known",), "correct"),
-                "unknown_accuracy": of(("unknown",), "correct"),
-                "target_steps": of(("target",), "steps"),
-                "non_target_steps": of(("known", "unknown"), "steps"),
-                "known_non_target_steps": of(("known",), "steps"),
-                "unknown_steps": of(("unknown",), "steps"),
-                "not_localised": sum(not r.get("localised", True) for r in rr),
-            })
+        out.append({
+            "update": update, "selector": selector,
+            "targets": sum(r["kind"] == "target" for r in rr),
+            "non_targets": sum(r["kind"] != "target" for r in rr),
+            "target_accuracy": of(("target",), "correct"),
+            "non_target_accuracy": of(("known", "unknown"), "correct"),
+            "known_non_target_accuracy": of(("known",), "correct"),
+            "unknown_accuracy": of(("unknown",), "correct"),
+            "target_steps": of(("target",), "steps"),
+            "non_target_steps": of(("known", "unknown"), "steps"),
+            "known_non_target_steps": of(("known",), "steps"),
+            "unknown_steps": of(("unknown",), "steps"),
+            "not_localised": sum(not r.get("localised", True) for r in rr),
+        })
     return out
 
 
