@@ -40,7 +40,6 @@ def localise_layout(key: str, names: Sequence[str], seed: int, out_dir: str | Pa
 
     from tactgp.cli import explore_scene, make_robot, make_workspace
     from tactgp.config import compose_config
-    from tactgp.perception.localisation import CENTRE_TOLERANCE, YAW_TOLERANCE
     from tactgp.robot.objects import load_catalogue
     from tactgp.robot.scene import generate_scene
 
@@ -58,8 +57,7 @@ def localise_layout(key: str, names: Sequence[str], seed: int, out_dir: str | Pa
     for o in report["objects"]:
         name = o.get("true_object")
         if name in objects:
-            ok = (o["centre_error"] <= CENTRE_TOLERANCE and o["yaw_error"] <= YAW_TOLERANCE)
-            objects[name] = {"found": True, "localised": bool(ok),
+            objects[name] = {"found": True, "localised": o["within_tolerance"],
                              "centre_error": o["centre_error"], "yaw_error": o["yaw_error"]}
     record = {"key": key, "names": list(names), "seed": int(seed), "objects": objects,
               "n_clusters": len(report["objects"]), "nmi": report.get("nmi"),

@@ -122,7 +122,22 @@ def _positive_grid(values: Sequence[float], name: str) -> torch.Tensor:
     return t
 
 
-class OneVsAllGPC:
+class _Standardised:
+    """Features standardised on the training data (method.md section 2)."""
+
+    feature_mean_: torch.Tensor
+    feature_std_: torch.Tensor
+
+    def _fit_scale(self, X: torch.Tensor) -> torch.Tensor:
+        """Store ``X``'s per-feature mean and std; return ``X`` standardised."""
+        self.feature_mean_, self.feature_std_ = _feature_scale(X)
+        return self._standardise(X)
+
+    def _standardise(self, X: torch.Tensor) -> torch.Tensor:
+        return (X - self.feature_mean_) / self.feature_std_
+
+
+class OneVsAllGPC(_Standardised):
     """One-vs-all GP classifier with a batched Laplace approximation.
 
     For each class ``c`` a binary GP ``f_c`` with the RBF kernel
@@ -224,9 +239,6 @@ class OneVsAllGPC:
         self.tol = float(tol)
 
     # ------------------------------------------------------------------ fitting
-    def _standardise(self, X: torch.Tensor) -> torch.Tensor:
-        return (X - self.feature_mean_) / self.feature_std_
-
     def fit(self, X: Any, y: Any) -> OneVsAllGPC:
         """Fit the N binary GPs.
 
@@ -241,8 +253,7 @@ class OneVsAllGPC:
         classes, codes = _check_labels(Xt, y)
         C, d = classes.size, Xt.shape[-1]
         self.classes_ = classes
-        self.feature_mean_, self.feature_std_ = _feature_scale(Xt)
-        Z = self._standardise(Xt)
+        Z = self._fit_scale(Xt)
         codes_t = torch.as_tensor(codes)
         t = torch.where(
             codes_t.unsqueeze(0) == torch.arange(C).unsqueeze(-1), 1.0, -1.0
@@ -404,7 +415,7 @@ class _DirichletGP(ExactGP):
         return MultivariateNormal(self.mean_module(z), self.covar_module(z))
 
 
-class DirichletGPC:
+class DirichletGPC(_Standardised):
     """GP classification by Dirichlet-based regression (Milios et al., NeurIPS 2018).
 
     Each class's one-hot label column is mapped to log-normal regression targets
@@ -472,8 +483,7 @@ class DirichletGPC:
         Xt = _check_features(X)
         classes, codes = _check_labels(Xt, y)
         self.classes_ = classes
-        self.feature_mean_, self.feature_std_ = _feature_scale(Xt)
-        Z = (Xt - self.feature_mean_) / self.feature_std_
+        Z = self._fit_scale(Xt)
         likelihood = DirichletClassificationLikelihood(
             torch.as_tensor(codes, dtype=torch.long), alpha_epsilon=self.alpha_epsilon,
             learn_additional_noise=True, dtype=torch.float64,
@@ -511,7 +521,7 @@ class DirichletGPC:
                 f"X must have {self._d} features like the training data, got shape "
                 f"{tuple(Xt.shape)}"
             )
-        Z = (Xt - self.feature_mean_) / self.feature_std_
+        Z = self._standardise(Xt)
         with torch.no_grad(), gpytorch.settings.fast_pred_var(False):
             dist = self._model(Z)
         return dist.mean, dist.variance.clamp_min(0.0)

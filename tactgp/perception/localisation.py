@@ -964,6 +964,12 @@ class ObjectMatch:
     yaw_error: float
     size_error: np.ndarray | None = None
 
+    @property
+    def within_tolerance(self) -> bool:
+        """Centre within :data:`CENTRE_TOLERANCE` (30 mm) and yaw within
+        :data:`YAW_TOLERANCE` (15 degrees): this object localised (method.md item 6)."""
+        return bool(self.centre_error <= CENTRE_TOLERANCE and self.yaw_error <= YAW_TOLERANCE)
+
 
 @dataclass
 class LocalisationErrors:

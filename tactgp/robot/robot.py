@@ -158,11 +158,9 @@ class TactileRobot:
         if refine is False:
             return obj, {}
         r = self.refine(obj, refine if isinstance(refine, RefineOptions) else None)
-        e = r.estimate
-        return e, {"refined_estimate": {"centre": np.asarray(e.centre).tolist(),
-                                        "size": np.asarray(e.size).tolist(),
-                                        "yaw": float(e.yaw)},
-                   "yaw_correction": float(r.yaw_correction), "shift": float(r.shift)}
+        return r.estimate, {"refined_estimate": r.estimate.to_dict(),
+                            "yaw_correction": float(r.yaw_correction),
+                            "shift": float(r.shift)}
 
     def press(self, obj: ObjectEstimate,
               options: actions_mod.PressOptions | None = None,

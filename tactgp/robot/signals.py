@@ -89,3 +89,15 @@ class ObjectEstimate:
     size: np.ndarray
     yaw: float
     points: np.ndarray | None = None
+
+    def to_dict(self) -> dict:
+        """``{"centre", "size", "yaw"}`` as JSON values (the points are left out)."""
+        return {"centre": np.asarray(self.centre, dtype=float).tolist(),
+                "size": np.asarray(self.size, dtype=float).tolist(), "yaw": float(self.yaw)}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> ObjectEstimate:
+        """The estimate of a ``{"centre", "size", "yaw"}`` mapping (:meth:`to_dict`, a
+        localisation report's object)."""
+        return cls(centre=np.asarray(d["centre"], dtype=float),
+                   size=np.asarray(d["size"], dtype=float), yaw=float(d["yaw"]))

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -47,7 +48,6 @@ from omegaconf import DictConfig, OmegaConf
 from tactgp.acquisition.learning import DEFAULT_PROPERTY_NAMES
 from tactgp.errors import ActionFailedError, ConfigError, RobotError
 from tactgp.logging import RobotLogger
-from tactgp.perception.localisation import CENTRE_TOLERANCE, YAW_TOLERANCE
 from tactgp.robot.objects import load_catalogue
 from tactgp.robot.refine import RefineOptions
 from tactgp.robot.robot import TactileRobot
@@ -70,9 +70,7 @@ DESCRIPTORS = ("paper", "extended")
 
 def estimates_from_report(report: dict) -> list[ObjectEstimate]:
     """The localised objects of a localisation report as action targets."""
-    return [ObjectEstimate(centre=np.asarray(o["centre"], dtype=float),
-                           size=np.asarray(o["size"], dtype=float), yaw=float(o["yaw"]))
-            for o in report["objects"]]
+    return [ObjectEstimate.from_dict(o) for o in report["objects"]]
 
 
 def robot_sampler(
@@ -121,11 +119,9 @@ def robot_sampler(
                 x, refined = np.array([c.eta]), c.frame
         except RobotError as exc:
             raise ActionFailedError(f"{prop} on object {i}: {exc}") from exc
-        if isinstance(refined, dict):
-            refined = ObjectEstimate(centre=np.asarray(refined["centre"]),
-                                     size=np.asarray(refined["size"]), yaw=refined["yaw"])
         if refined is not None:
-            estimates[i] = refined
+            estimates[i] = (ObjectEstimate.from_dict(refined) if isinstance(refined, dict)
+                            else refined)
         x = np.asarray(x, dtype=np.float64)
         if on_sample is not None:
             on_sample(i, prop, x, time.perf_counter() - start)
@@ -193,28 +189,24 @@ def refine_options(cfg: DictConfig) -> RefineOptions:
     ``robot.refine_max_shift``: corrections up to the localisation criterion's 15 degrees
     are accepted here (a localised object may be that far off; the refinement's own
     default, 10 degrees, covers E2's errors)."""
-    import math
-
     return RefineOptions(max_yaw_correction=math.radians(float(cfg.robot.refine_max_yaw_deg)),
                          max_shift=float(cfg.robot.refine_max_shift))
 
 
-def _check_target(target: object, learned: Sequence[str], kept: Sequence[str]) -> int:
+def _target_index(target: object, learned: Sequence[str]) -> int:
     """The learned class index of ``recognise.target`` (a learned object's true name or
     its class index)."""
     if isinstance(target, str) and target in learned:
-        index = list(learned).index(target)
-    elif isinstance(target, int) and not isinstance(target, bool) and 0 <= target < len(
-            learned):
-        index = target
-    else:
-        raise ConfigError(f"recognise.target {target!r} is not among the learned objects "
-                          f"{list(learned)} (a name or a class index)")
-    if learned[index] not in kept:
-        raise ConfigError(f"recognise.target {learned[index]!r} was replaced by an unknown "
-                          f"object in the re-arranged workspace; the workspace keeps "
-                          f"{list(kept)}")
-    return index
+        return list(learned).index(target)
+    if isinstance(target, int) and not isinstance(target, bool) and 0 <= target < len(learned):
+        return target
+    raise ConfigError(f"recognise.target {target!r} is not among the learned objects "
+                      f"{list(learned)} (a name or a class index)")
+
+
+def _feature_text(x: np.ndarray) -> str:
+    """A feature vector for the progress lines: its first three values."""
+    return f"{np.array2string(x[:3], precision=3)}{' ...' if x.size > 3 else ''}"
 
 
 def _log(show: bool, msg: str) -> None:
@@ -286,10 +278,10 @@ def run_chain(cfg: DictConfig, run_dir: Path, *, show_progress: bool = True) -> 
         learning, learned, learned_idx, failed), indent=1))
 
     # 3. The re-arranged workspace.
-    scene2, unknown = _rearranged(cfg, scene1, learned, catalogue, workspace)
-    target = None
-    if cfg.recognise.task == "target_search":
-        target = _check_target(cfg.recognise.target, learned, [p.name for p in scene2.objects])
+    target = (_target_index(cfg.recognise.target, learned)
+              if cfg.recognise.task == "target_search" else None)
+    scene2, unknown = _rearranged(cfg, scene1, catalogue, workspace,
+                                  keep=None if target is None else learned[target])
     log2 = logger_for("recognise")
     try:
         robot2 = make_robot(cfg, scene2, catalogue, workspace, log2, seed_offset=1)
@@ -329,8 +321,7 @@ def _learn(cfg, robot, estimates, names, props, logger, show, n_true):
     def on_sample(i, prop, x, seconds):
         n_actions[0] += 1
         _log(show, f"      sample {n_actions[0]:>2}: {prop:<9} on object {i} "
-                   f"({names[i]}): {np.array2string(x[:3], precision=3)}"
-                   f"{' ...' if x.size > 3 else ''}  {seconds:.1f} s")
+                   f"({names[i]}): {_feature_text(x)}  {seconds:.1f} s")
 
     sample = robot_sampler(robot, estimates, texture_descriptor=str(lc.texture_descriptor),
                            com_gamma=float(lc.com_gamma), refine=refine_options(cfg),
@@ -382,18 +373,16 @@ def _learning_record(result: LearnResult, learned, learned_idx, failed) -> dict:
     }
 
 
-def _rearranged(cfg, scene1: Scene, learned, catalogue, workspace) -> tuple[Scene, list[str]]:
+def _rearranged(cfg, scene1: Scene, catalogue, workspace, keep: str | None
+                ) -> tuple[Scene, list[str]]:
     """The second layout: the first layout's objects at new poses; for target search,
-    ``n_unknown`` learned objects (not the target) swapped for never-learned ones."""
+    ``n_unknown`` of them (never ``keep``, the target) swapped for never-learned ones."""
     names = [p.name for p in scene1.objects]
     unknown: list[str] = []
     rc = cfg.recognise
     if rc.task == "target_search" and rc.n_unknown:
         rng = np.random.default_rng(int(rc.layout_seed))
-        target = rc.target if isinstance(rc.target, str) else (
-            learned[rc.target] if isinstance(rc.target, int) and 0 <= rc.target < len(learned)
-            else None)
-        replaceable = [n for n in names if n != target]
+        replaceable = [n for n in names if n != keep]
         out = set(rng.choice(replaceable, size=int(rc.n_unknown), replace=False).tolist())
         pool = [n for n in catalogue if n not in names]
         unknown = rng.choice(pool, size=len(out), replace=False).tolist()
@@ -416,8 +405,7 @@ def _recognise(cfg, robot, estimates, report, scene, learning, learned, unknown,
     step = 0
 
     def on_sample(i, prop, x, seconds):
-        _log(show, f"      {prop:<9} on object {i}: {np.array2string(x[:3], precision=3)}"
-                   f"{' ...' if x.size > 3 else ''}  {seconds:.1f} s")
+        _log(show, f"      {prop:<9} on object {i}: {_feature_text(x)}  {seconds:.1f} s")
 
     sample = robot_sampler(robot, estimates, texture_descriptor=str(cfg.learn.texture_descriptor),
                            com_gamma=float(cfg.learn.com_gamma), refine=refine_options(cfg),
@@ -431,11 +419,8 @@ def _recognise(cfg, robot, estimates, report, scene, learning, learned, unknown,
     rows = []
     for j in range(len(estimates)):
         truth = names2[j]  # None: a cluster no true object was matched to
-        o = report["objects"][j]
         row = {"object": j, "true_object": truth, "localised": True,
-               "within_tolerance": bool(truth is not None
-                                        and o["centre_error"] <= CENTRE_TOLERANCE
-                                        and o["yaw_error"] <= YAW_TOLERANCE)}
+               "within_tolerance": report["objects"][j].get("within_tolerance", False)}
         try:
             if target is None:
                 out = discriminate(sample, j, model, cfg.acquisition.action,

@@ -408,6 +408,7 @@ def localise_measurements(
             "true_object": names[m.target],
             "centre_error": m.centre_error,
             "yaw_error": m.yaw_error,
+            "within_tolerance": m.within_tolerance,
             "size_error": None if m.size_error is None else m.size_error.tolist(),
         })
     owners = list(point_objects) if point_objects is not None else [None] * len(cloud)

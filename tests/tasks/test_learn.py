@@ -21,21 +21,10 @@ from tactgp.tasks.learn import (
     evaluate,
     learn_objects,
 )
+from tests.tasks.stubs import ProbaStub
 
 OVA = {"_target_": "tactgp.models.OneVsAllGPC", "_partial_": True}
 PROPS = ("stiffness", "texture", "com")
-
-
-class ProbaStub:
-    """Outputs each feature vector (normalised) as ``p(o | s)``; fit only sets classes_."""
-
-    def fit(self, X, y) -> ProbaStub:
-        self.classes_ = np.unique(np.asarray(y))
-        return self
-
-    def predict_proba(self, X) -> torch.Tensor:
-        X = torch.as_tensor(X, dtype=torch.float64)
-        return X / X.sum(-1, keepdim=True)
 
 
 def learning(option: str, *overrides: str):

@@ -12,7 +12,6 @@ import re
 
 import numpy as np
 import pytest
-import torch
 
 from tactgp.config import compose_config
 from tactgp.errors import ConfigError
@@ -24,20 +23,9 @@ from tactgp.tasks.recognise import (
     search_target,
     target_observation_model,
 )
+from tests.tasks.stubs import ProbaStub
 
 OVA = {"_target_": "tactgp.models.OneVsAllGPC", "_partial_": True}
-
-
-class ProbaStub:
-    """Outputs each feature vector (normalised) as ``p(o | z)``; fit only sets classes_."""
-
-    def fit(self, X, y) -> ProbaStub:
-        self.classes_ = np.unique(np.asarray(y))
-        return self
-
-    def predict_proba(self, X) -> torch.Tensor:
-        X = torch.as_tensor(X, dtype=torch.float64)
-        return X / X.sum(-1, keepdim=True)
 
 
 def action(option: str = "cmum"):
