@@ -44,6 +44,13 @@ robot:
   # (tactgp/robot/ends.py): the search then runs over the touched length about the touched
   # centre, so eta no longer carries the localisation's error along the length.
   touch_ends: true
+  # When an action fails on a localised object (a fingertip met it on the way down, the
+  # refinement found no faces where they were estimated), touch its two long faces from
+  # outside with finger A and try once more on the touched width and centre; an object
+  # whose touched faces lie inside another's box is dropped as a piece of that one; a press
+  # or slide whose finger met a neighbour is moved along the length away from it
+  # (tactgp/tasks/chain.py, robot_sampler).
+  relocalise: true
   # The simulation's check that the objects stay where the exploration found them (the
   # method's premise): a move beyond these during one action is recorded and counted in
   # the run's summary (tactgp/robot/robot.py, DisturbanceCheck). It reads the simulator's
@@ -111,10 +118,13 @@ recognise:
   threshold: 0.9        # discrimination: stop at MAP > threshold ...
   max_actions: 7        # ... or after this many actions (also target search's limit)
   prior_correction: true  # p(z|o) ~ p(o|z) / p_train(o); false: the paper's p(o|z)
-  # The likelihood's calibration (tactgp/tasks/calibration.py): temperature (one exponent per
-  # property, fitted on leave-one-out predictions of the training samples) | none (the
-  # classifier's output as it is; the paper's).
-  calibration: temperature
+  # The likelihood's calibration (tactgp/tasks/calibration.py): tempering (one exponent per
+  # property, fitted on leave-one-out predictions of the training samples, at most 1: the
+  # chain learns every object in one pose, so its held-out predictions cannot show that
+  # sharpening would hold in another layout) | temperature (the same fit, up to 20; E4 and
+  # E5, whose training pool varies the pose) | none (the classifier's output as it is; the
+  # paper's).
+  calibration: tempering
   target: null          # target search: a learned object's name or class index
   n_unknown: 2          # target search: learned objects replaced by never-learned ones
   target_threshold: 0.9     # tau_1

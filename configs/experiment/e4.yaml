@@ -26,8 +26,10 @@ e4:
   belief_updates:
     corrected: true
     paper: false
-  # The likelihood's calibration (tactgp/tasks/calibration.py): temperature | none (the paper's)
-  calibration: ${recognise.calibration}
+  # The likelihood's calibration (tactgp/tasks/calibration.py): temperature | tempering |
+  # none (the paper's). temperature: the training pool's repetitions vary the pose, so its
+  # held-out predictions measure the spread recognition meets.
+  calibration: temperature
   observations: test_set    # test_set (E2's table) | pool (the training pool)
   # Explore and localise a re-arranged workspace of each group's objects first
   # (tactgp/experiments/layouts.py); a missed object is a wrong decision.

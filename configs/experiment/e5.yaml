@@ -31,8 +31,10 @@ e5:
   belief_updates:
     corrected: true
     paper: false
-  # The likelihood's calibration (tactgp/tasks/calibration.py): temperature | none (the paper's)
-  calibration: ${recognise.calibration}
+  # The likelihood's calibration (tactgp/tasks/calibration.py): temperature | tempering |
+  # none (the paper's). temperature: the training pool's repetitions vary the pose, so its
+  # held-out predictions measure the spread recognition meets.
+  calibration: temperature
   observations: test_set    # test_set (E2's table) | pool
   # Explore and localise each trial's re-arranged workspace first (tactgp/experiments/layouts.py);
   # a missed object is not examined and counts as a wrong decision.

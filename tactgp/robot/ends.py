@@ -1,4 +1,5 @@
-"""Touching an object's two end faces: its length and its centre along the length.
+"""Touching an object's two end faces (its length and its centre along the length) or
+its two long faces (its width and its centre across the width, :func:`touch_sides`).
 
 Why. The touch refinement before every grasping action (:mod:`tactgp.robot.refine`)
 corrects the yaw and the centre across the width; it says nothing about the position
@@ -19,6 +20,12 @@ A touch is refused (``RobotError``; the caller keeps the estimate it had) when t
 pose meets anything, when no face is met, when a finger other than A touches, or when a
 face is more than ``max_correction`` from where it was estimated (then something else
 was touched).
+
+The side touch is the same pair of probes across the width, at the estimated centre
+along the length: the re-localisation of an object whose box an action found wrong (a
+fingertip met the object on the way down: the box is narrower than the object, as when
+one bar is localised as two boxes 18-22 mm wide). It starts further out
+(:data:`SIDE_TOUCH`).
 
 Units: SI (metres, radians).
 """
@@ -87,6 +94,41 @@ class EndTouch:
     probes: list[ProbeSignals]
 
 
+def _touch_pair(world: World, sensor: SensorModel, estimate: ObjectEstimate, axis: np.ndarray,
+                half: float, o: EndTouchOptions, what: str, face: str
+                ) -> tuple[tuple[float, float], list[ProbeSignals]]:
+    """Touch the two faces of ``estimate`` that face +-``axis`` (horizontal unit vector),
+    each estimated ``half`` from the centre, probing inwards from ``clearance`` beyond it.
+
+    Returns:
+        ((+ face, - face) positions along ``axis`` from the estimated centre (m), the two
+        probes' signals).
+    """
+    c = np.asarray(estimate.centre, dtype=float)
+    z = world.workspace.lower[2] + o.height_fraction * float(estimate.size[2])
+    faces, probes = [], []
+    for sign in (1.0, -1.0):
+        start = c + sign * (half + o.clearance) * axis
+        start[2] = z
+        res = probe_line(world, start, -sign * axis, o.clearance + o.reach, sensor=sensor,
+                         config=o.probe)
+        probes.append(res)
+        label = f"{what} ({'+' if sign > 0 else '-'} {face})"
+        if res.contact is None:
+            raise RobotError(f"{label}: no face within {o.reach * 1e3:.0f} mm past the "
+                             f"estimated {face}")
+        if res.finger != "A":
+            raise RobotError(f"{label}: finger {res.finger} touched first, not A: "
+                             "something beside the line")
+        along = float(np.dot(res.contact - c, axis))
+        off = abs(along - sign * half)
+        if off > o.max_correction:
+            raise RobotError(f"{label}: the face is {off * 1e3:.1f} mm from its estimate, "
+                             f"beyond {o.max_correction * 1e3:.0f} mm")
+        faces.append(along)
+    return (faces[0], faces[1]), probes
+
+
 def touch_ends(world: World, sensor: SensorModel, estimate: ObjectEstimate,
                options: EndTouchOptions | None = None) -> EndTouch:
     """Touch both end faces of the object believed at ``estimate`` (module docstring).
@@ -96,37 +138,52 @@ def touch_ends(world: World, sensor: SensorModel, estimate: ObjectEstimate,
             why.
     """
     o = options if options is not None else EndTouchOptions()
-    c = np.asarray(estimate.centre, dtype=float)
     size = np.asarray(estimate.size, dtype=float)
-    half = size[0] / 2
     u = np.array([np.cos(estimate.yaw), np.sin(estimate.yaw), 0.0])
-    z = world.workspace.lower[2] + o.height_fraction * size[2]
-    ends, probes = [], []
-    for sign in (1.0, -1.0):
-        start = c + sign * (half + o.clearance) * u
-        start[2] = z
-        res = probe_line(world, start, -sign * u, o.clearance + o.reach, sensor=sensor,
-                         config=o.probe)
-        probes.append(res)
-        label = "+" if sign > 0 else "-"
-        if res.contact is None:
-            raise RobotError(f"end touch ({label} end): no face within {o.reach * 1e3:.0f} mm "
-                             "past the estimated end")
-        if res.finger != "A":
-            raise RobotError(f"end touch ({label} end): finger {res.finger} touched first, "
-                             "not A: something beside the line")
-        along = float(np.dot(res.contact - c, u))
-        off = abs(along - sign * half)
-        if off > o.max_correction:
-            raise RobotError(f"end touch ({label} end): the face is {off * 1e3:.1f} mm from "
-                             f"its estimate, beyond {o.max_correction * 1e3:.0f} mm")
-        ends.append(along)
+    ends, probes = _touch_pair(world, sensor, estimate, u, size[0] / 2, o, "end touch", "end")
     length = ends[0] - ends[1]
     mid = (ends[0] + ends[1]) / 2
-    new_c = c + mid * u
     new_size = size.copy()
     new_size[0] = length
-    new = ObjectEstimate(centre=new_c, size=new_size, yaw=float(estimate.yaw),
-                         points=estimate.points)
-    return EndTouch(estimate=new, ends=(ends[0], ends[1]), shift=float(mid),
+    new = ObjectEstimate(centre=np.asarray(estimate.centre, dtype=float) + mid * u,
+                         size=new_size, yaw=float(estimate.yaw), points=estimate.points)
+    return EndTouch(estimate=new, ends=ends, shift=float(mid),
                     length_change=float(length - size[0]), probes=probes)
+
+
+#: The side touch's settings: the localisation's width errors are larger than its length
+#: errors where it went wrong (a bar split into two boxes 18-22 mm wide, 33-60 mm objects),
+#: so it starts further out and accepts larger corrections.
+SIDE_TOUCH = EndTouchOptions(clearance=0.035, reach=0.035, max_correction=0.035)
+
+
+def touch_sides(world: World, sensor: SensorModel, estimate: ObjectEstimate,
+                options: EndTouchOptions | None = None) -> EndTouch:
+    """Touch both long faces from outside, across the width at the estimated centre: the
+    re-localisation after an action found the estimate off (a finger met the object on
+    the way down, or the touch refinement found no faces where they were estimated).
+
+    The new centre across the width is midway between the two faces, the new width their
+    distance; yaw, length, height and the
+    centre along the length are kept. ``EndTouch.ends`` are then the two faces and
+    ``length_change`` the width's change.
+
+    Raises:
+        RobotError: a touch was refused (as :func:`touch_ends`).
+    """
+    o = options if options is not None else SIDE_TOUCH
+    size = np.asarray(estimate.size, dtype=float)
+    n = np.array([-np.sin(estimate.yaw), np.cos(estimate.yaw), 0.0])
+    faces, probes = _touch_pair(world, sensor, estimate, n, size[1] / 2, o, "side touch", "side")
+    width = faces[0] - faces[1]
+    mid = (faces[0] + faces[1]) / 2
+    new_size = size.copy()
+    new_size[1] = width
+    if new_size[1] > new_size[0]:
+        raise RobotError(f"side touch: the faces are {width * 1e3:.1f} mm apart, more than "
+                         f"the estimated length {size[0] * 1e3:.1f} mm: not one object's "
+                         "long faces")
+    new = ObjectEstimate(centre=np.asarray(estimate.centre, dtype=float) + mid * n,
+                         size=new_size, yaw=float(estimate.yaw), points=estimate.points)
+    return EndTouch(estimate=new, ends=faces, shift=float(mid),
+                    length_change=float(width - size[1]), probes=probes)

@@ -46,10 +46,10 @@ from tactgp.robot.actions.options import GraspOptions
 from tactgp.robot.actions.runner import (
     action_physics,
     contact_z,
+    guarded_descent,
     plan_grasp,
     release,
     start_action,
-    wrist_at,
 )
 from tactgp.robot.gripper import GripperHandles
 from tactgp.robot.sensors import SensorModel
@@ -144,7 +144,7 @@ def refine_estimate(
     with action_physics(sim, hand, o.timestep, tolerance=o.solver_tolerance):
         run = start_action(sim, tool, hand, sensor, plan, o)
         run.recorder.mark("approach")
-        run.move_free(wrist_at(plan, z), o.descend_speed, o)
+        guarded_descent(run, plan, z, o)
         run.recorder.mark("touch")
         start = len(run.recorder)
         run.touch_each(o.touch_force, o.ticks_per_count, o.retreat_counts, o.contact_timeout,

@@ -43,7 +43,7 @@ import numpy as np
 from tactgp.errors import ConfigError
 from tactgp.robot import actions as actions_mod
 from tactgp.robot import objects as objects_mod
-from tactgp.robot.ends import EndTouch, EndTouchOptions, touch_ends
+from tactgp.robot.ends import EndTouch, EndTouchOptions, touch_ends, touch_sides
 from tactgp.robot.geometric_probe import geometric_probe
 from tactgp.robot.probe import ProbeConfig, dynamic_probe
 from tactgp.robot.refine import Refinement, RefineOptions, refine_estimate
@@ -269,8 +269,20 @@ class TactileRobot:
         """Touch the object's two end faces with finger A and correct its length and its
         centre along the length (:func:`tactgp.robot.ends.touch_ends`); the corrected
         pose is ``.estimate``."""
-        result = self._checked("touch_ends", lambda: touch_ends(
-            self.world, self.sensor, obj, options), lambda r: r.probes[0].events)
+        return self._touch_pair("touch_ends", touch_ends, obj, options)
+
+    def touch_sides(self, obj: ObjectEstimate, options: EndTouchOptions | None = None
+                    ) -> EndTouch:
+        """Touch the object's two long faces from outside with finger A and correct its
+        width and its centre across the width (:func:`tactgp.robot.ends.touch_sides`, the
+        re-localisation of an estimate an action found off); the corrected pose is
+        ``.estimate``."""
+        return self._touch_pair("touch_sides", touch_sides, obj, options)
+
+    def _touch_pair(self, kind: str, fn: Callable[..., EndTouch], obj: ObjectEstimate,
+                    options: EndTouchOptions | None) -> EndTouch:
+        result = self._checked(kind, lambda: fn(self.world, self.sensor, obj, options),
+                               lambda r: r.probes[0].events)
         if self.observer is not None:
             for p in result.probes:
                 self.observer.log_probe(self.world, p, p.time[0] if len(p.time) else 0.0)

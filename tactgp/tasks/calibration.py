@@ -30,6 +30,8 @@ bounded to :data:`EXPONENT_BOUNDS`. Temperature scaling is Guo et al.'s ("On cal
 modern neural networks", ICML 2017) one-parameter recalibration, here on the
 likelihood of a Bayes filter.
 
+``tempering`` caps ``beta`` at 1 (:data:`TEMPERING_MAX`, why there).
+
 Measures: :func:`reliability` (a reliability diagram's bins: mean confidence and
 accuracy per confidence bin) and :func:`expected_calibration_error` (ECE: the
 sample-weighted mean |accuracy - confidence| over those bins; Guo et al. Eq. 3).
@@ -47,8 +49,21 @@ import torch
 from tactgp.errors import ConfigError, InvalidInputError
 from tactgp.tasks.learn import class_probabilities
 
-#: Calibration methods of the recognition's observation model.
-CALIBRATIONS = ("none", "temperature")
+#: Calibration methods of the recognition's observation model: ``temperature`` (the
+#: exponent fitted within :data:`EXPONENT_BOUNDS`) and ``tempering`` (the same fit capped at
+#: 1: the likelihood is made less confident, never more; :data:`TEMPERING_MAX`).
+CALIBRATIONS = ("none", "temperature", "tempering")
+
+#: The cap of ``tempering``. Why: held-out predictions measure how well a classifier
+#: predicts samples like its own training samples. Where every training sample of an
+#: object comes from one pose (the chain learns each object where it lies, and the
+#: simulated robot repeats a CoM search to the same eta, 0.549 three times), they measure
+#: repeatability within a pose, not the spread between layouts that recognition meets
+#: (the same object gave 0.608 after it was moved). The fit then sharpens (beta 6.6 on
+#: that CoM feature), and one CoM observation decided wrongly above 0.9 (the demo, 5 of
+#: 16 wrong decisions on tuning seeds 110-121). Capped at 1, only the evidence that the
+#: classifier is over-confident is used.
+TEMPERING_MAX = 1.0
 
 #: The range of the fitted exponent: below 0.05 a property would be ignored, above 20 one
 #: observation would decide alone (the leave-one-out fit on a few samples that are all

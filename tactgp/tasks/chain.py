@@ -39,7 +39,7 @@ import json
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -47,8 +47,9 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from tactgp.acquisition.learning import DEFAULT_PROPERTY_NAMES
-from tactgp.errors import ActionFailedError, ConfigError, RobotError
+from tactgp.errors import ActionFailedError, ConfigError, PhysicsDivergenceError, RobotError
 from tactgp.recording import RobotLogger
+from tactgp.robot.actions.runner import ApproachBlockedError
 from tactgp.robot.objects import load_catalogue
 from tactgp.robot.refine import RefineOptions
 from tactgp.robot.robot import TactileRobot
@@ -84,6 +85,45 @@ def estimates_from_report(report: dict) -> list[ObjectEstimate]:
     return [ObjectEstimate.from_dict(o) for o in report["objects"]]
 
 
+#: How far along the length a press or slide is moved, in turn, when a finger met a
+#: neighbour on the way down (m): the fingers' pair B/C spans 50 mm along the length.
+NEIGHBOUR_SHIFTS = (0.02, 0.04)
+#: The least distance between a moved grasp's centre and the object's ends (m): B and C
+#: sit 25 mm either side of it, and each fingertip's 20 mm pad must stay on the face.
+GRASP_END_MARGIN = 0.045
+#: A finger stopped within this of another object's box (m) met that object: the finger's
+#: sensor centre lies about its dome radius plus half its width from its outer side.
+NEIGHBOUR_REACH = 0.025
+
+
+def _as_estimate(refined: ObjectEstimate | dict) -> ObjectEstimate:
+    return ObjectEstimate.from_dict(refined) if isinstance(refined, dict) else refined
+
+
+def _in_box(xy: np.ndarray, box: ObjectEstimate, margin: float) -> bool:
+    u = np.array([math.cos(box.yaw), math.sin(box.yaw)])
+    d = np.asarray(xy, dtype=float)[:2] - np.asarray(box.centre[:2], dtype=float)
+    along, across = float(d @ u), float(d @ np.array([-u[1], u[0]]))
+    return abs(along) <= box.size[0] / 2 + margin and abs(across) <= box.size[1] / 2 + margin
+
+
+def _near_other(point: np.ndarray, estimates: Sequence[ObjectEstimate], i: int) -> int | None:
+    """The other estimate within :data:`NEIGHBOUR_REACH` of a stopped finger, if any."""
+    for j, other in enumerate(estimates):
+        if j != i and _in_box(point, other, NEIGHBOUR_REACH):
+            return j
+    return None
+
+
+def _containing(est: ObjectEstimate, estimates: Sequence[ObjectEstimate], i: int
+                ) -> int | None:
+    """The index of another estimate whose box holds ``est``'s centre, if any."""
+    for j, other in enumerate(estimates):
+        if j != i and _in_box(est.centre, other, 0.0):
+            return j
+    return None
+
+
 def robot_sampler(
     robot: TactileRobot,
     estimates: Sequence[ObjectEstimate],
@@ -92,6 +132,7 @@ def robot_sampler(
     com_gamma: float = 0.9,
     refine: RefineOptions | bool = True,
     touch_ends: bool = False,
+    relocalise: bool = False,
     on_sample: Callable[[int, str, np.ndarray, float], None] | None = None,
 ) -> Callable[[int, str], np.ndarray]:
     """``sample(object index, property)`` executing the property's action on the robot.
@@ -105,6 +146,17 @@ def robot_sampler(
     lifted and put down; starting each touch from the last refined pose keeps the
     correction small). ``on_sample(i, property, features, seconds)`` is called after each.
 
+    ``relocalise``: an action that fails on the robot (a finger met the object on the way
+    down, the refinement found no faces where they were estimated, the fingers closed on
+    nothing) is followed by a side touch (:func:`tactgp.robot.ends.touch_sides`: finger
+    A touches both long faces from outside) and tried once more on the touched width and
+    centre. If the faces touched lie inside another object's estimate, the object is
+    taken for a piece of that one (one object localised as two clusters) and dropped.
+    A press or slide whose descent a finger stopped next to another localised object
+    (within :data:`NEIGHBOUR_REACH` of its box: the finger met the neighbour) is tried
+    instead with the grasp moved along the length away from it, by each of
+    :data:`NEIGHBOUR_SHIFTS` that leaves the fingers on the object.
+
     Raises:
         ActionFailedError: the action failed on the robot (the loops then stop sampling
             that object or end learning early, instead of aborting).
@@ -114,29 +166,88 @@ def robot_sampler(
         raise ConfigError(f"texture_descriptor must be one of {DESCRIPTORS}, "
                           f"got {texture_descriptor!r}")
 
-    def sample(i: int, prop: str) -> np.ndarray:
+    def act(est: ObjectEstimate, prop: str) -> tuple[np.ndarray, object]:
+        if prop == "stiffness":
+            m = measure_stiffness(robot, est, refine=refine)
+            return np.array([m.stiffness]), m.signals.events.get("refined_estimate")
+        if prop == "texture":
+            t = measure_texture(robot, est, descriptor=texture_descriptor, refine=refine)
+            x = t.paper if texture_descriptor == "paper" else t.extended
+            return x, t.signals.events.get("refined_estimate")
+        c = measure_com(robot, est, gamma=com_gamma, refine=refine, touch_ends=touch_ends)
+        return np.array([c.eta]), c.frame
+
+    def act_shifted(i: int, prop: str, blocked: ApproachBlockedError,
+                    other: int) -> tuple[np.ndarray, object]:
+        """The action again with the grasp moved along the length away from the
+        neighbour ``other`` a finger met on the way down (press and slide only: a CoM
+        search's lifts are where the search puts them)."""
         est = estimates[i]
+        u = np.array([math.cos(est.yaw), math.sin(est.yaw), 0.0])
+        away = -math.copysign(1.0, float(np.dot(
+            np.asarray(estimates[other].centre) - np.asarray(est.centre), u)))
+        room = float(est.size[0]) / 2 - GRASP_END_MARGIN
+        last: RobotError = blocked
+        for step in NEIGHBOUR_SHIFTS:
+            if step > room:
+                break
+            offset = away * step
+            moved = replace(est, centre=np.asarray(est.centre, dtype=float) + offset * u)
+            try:
+                x, refined = act(moved, prop)
+            except ApproachBlockedError as exc:
+                last = exc
+                continue
+            except RobotError as exc:
+                raise ActionFailedError(f"{prop} on object {i}, grasped {step * 1e3:.0f} mm "
+                                        f"along clear of object {other}: {exc}") from exc
+            if refined is not None:
+                r = _as_estimate(refined)
+                v = np.array([math.cos(r.yaw), math.sin(r.yaw), 0.0])
+                refined = replace(r, centre=np.asarray(r.centre, dtype=float) - offset * v)
+            return x, refined
+        raise ActionFailedError(f"{prop} on object {i}: a finger met object {other} on the "
+                                f"way down wherever the grasp fitted on the object: {last}")
+
+    def act_or_relocalise(i: int, prop: str) -> tuple[np.ndarray, object]:
+        try:
+            return act(estimates[i], prop)
+        except PhysicsDivergenceError as exc:
+            raise ActionFailedError(f"{prop} on object {i}: {exc}") from exc
+        except RobotError as exc:
+            if not relocalise:
+                raise ActionFailedError(f"{prop} on object {i}: {exc}") from exc
+            first = exc
+        if (isinstance(first, ApproachBlockedError) and prop != "com"
+                and _containing(estimates[i], estimates, i) is None):
+            other = _near_other(first.point, estimates, i)
+            if other is not None:
+                return act_shifted(i, prop, first, other)
+        try:
+            est = robot.touch_sides(estimates[i]).estimate
+        except RobotError as exc:
+            raise ActionFailedError(f"{prop} on object {i}: {first}; re-localising it by "
+                                    f"touch failed too: {exc}") from exc
+        other = _containing(est, estimates, i)
+        if other is not None:
+            raise ActionFailedError(
+                f"{prop} on object {i}: {first}; the faces touched there are object "
+                f"{other}'s (one object localised as two): object {i} is dropped")
+        estimates[i] = est
+        try:
+            return act(est, prop)
+        except RobotError as exc:
+            raise ActionFailedError(f"{prop} on object {i}, re-localised by touch: "
+                                    f"{exc}") from exc
+
+    def sample(i: int, prop: str) -> np.ndarray:
         start = time.perf_counter()
         if prop not in DEFAULT_PROPERTY_NAMES:
             raise ConfigError(f"unknown property {prop!r}; properties are "
                               f"{DEFAULT_PROPERTY_NAMES}")
-        try:
-            if prop == "stiffness":
-                m = measure_stiffness(robot, est, refine=refine)
-                x, refined = np.array([m.stiffness]), m.signals.events.get("refined_estimate")
-            elif prop == "texture":
-                t = measure_texture(robot, est, descriptor=texture_descriptor, refine=refine)
-                x = t.paper if texture_descriptor == "paper" else t.extended
-                refined = t.signals.events.get("refined_estimate")
-            else:
-                c = measure_com(robot, est, gamma=com_gamma, refine=refine,
-                                touch_ends=touch_ends)
-                x, refined = np.array([c.eta]), c.frame
-        except RobotError as exc:
-            raise ActionFailedError(f"{prop} on object {i}: {exc}") from exc
+        x, refined = act_or_relocalise(i, prop)
         if refined is not None:
-            estimates[i] = (ObjectEstimate.from_dict(refined) if isinstance(refined, dict)
-                            else refined)
+            estimates[i] = _as_estimate(refined)
         x = np.asarray(x, dtype=np.float64)
         if on_sample is not None:
             on_sample(i, prop, x, time.perf_counter() - start)
@@ -337,6 +448,7 @@ def _learn(cfg, robot, estimates, names, props, logger, show, n_true):
     sample = robot_sampler(robot, estimates, texture_descriptor=str(lc.texture_descriptor),
                            com_gamma=float(lc.com_gamma), refine=refine_options(cfg),
                            touch_ends=bool(cfg.robot.get("touch_ends", False)),
+                           relocalise=bool(cfg.robot.get("relocalise", False)),
                            on_sample=on_sample)
     _log(show, f"[2/4] learning the objects actively: one-shot start, then "
                f"{cfg.acquisition.learning._target_.rsplit('.', 1)[-1]} up to "
@@ -426,6 +538,7 @@ def _recognise(cfg, robot, estimates, report, scene, learning, learned, unknown,
     sample = robot_sampler(robot, estimates, texture_descriptor=str(cfg.learn.texture_descriptor),
                            com_gamma=float(cfg.learn.com_gamma), refine=refine_options(cfg),
                            touch_ends=bool(cfg.robot.get("touch_ends", False)),
+                           relocalise=bool(cfg.robot.get("relocalise", False)),
                            on_sample=on_sample)
     what = ("discriminating" if target is None
             else f"searching for the target {learned[target]!r}")

@@ -63,6 +63,8 @@ from tactgp.acquisition.action import update_belief
 from tactgp.config import factory
 from tactgp.errors import ActionFailedError, ConfigError, InvalidInputError
 from tactgp.tasks.calibration import (
+    EXPONENT_BOUNDS,
+    TEMPERING_MAX,
     check_calibration,
     fit_exponent,
     held_out_probabilities,
@@ -103,9 +105,10 @@ class ObservationModel:
         held_out: Per property, the leave-one-out ``(probs, labels)`` of its training
             samples (:func:`~tactgp.tasks.calibration.held_out_probabilities`), from which
             the ``"temperature"`` calibration fits its exponents; ``None`` without it.
-        calibration: ``"none"`` (the classifier's output as it is) or ``"temperature"``
+        calibration: ``"none"`` (the classifier's output as it is), ``"temperature"``
             (:mod:`tactgp.tasks.calibration`: the likelihood tempered by a per-property
-            exponent fitted on ``held_out``).
+            exponent fitted on ``held_out``) or ``"tempering"`` (the same exponent, at
+            most 1).
     """
 
     property_names: tuple[str, ...]
@@ -233,8 +236,12 @@ class ObservationModel:
         if key not in self._exponents:
             assert self.held_out is not None
             probs, labels = self.held_out[k]
+            lo, hi = EXPONENT_BOUNDS
+            if self.calibration == "tempering":
+                hi = TEMPERING_MAX
             self._exponents[key] = fit_exponent(
-                probs, labels, self.train_prior[k] if prior_correction else None)
+                probs, labels, self.train_prior[k] if prior_correction else None,
+                bounds=(lo, hi))
         return self._exponents[key]
 
     def likelihood_probs(self, k: int, features: np.ndarray, prior_correction: bool

@@ -74,3 +74,29 @@ def test_com_search_over_the_touched_length_recovers_eta():
     expect = load_catalogue()[name].eta  # the catalogue's l_s / l_l
     assert abs(touched.eta - expect) < 0.02
     assert abs(touched.eta - expect) < abs(plain.eta - expect) - 0.02
+
+
+@pytest.mark.parametrize("name, yaw, across, narrower", [
+    ("foam_ribbed", 0.3, 0.008, 0.025), ("glass_block", 1.9, -0.012, 0.030)])
+def test_touched_sides_give_the_true_width_and_centre(name, yaw, across, narrower):
+    # The localisation's worst boxes: too narrow (a split bar) and off across the width.
+    robot = _robot(name, yaw)
+    true = robot.true_estimate(name)
+    n = np.array([-np.sin(true.yaw), np.cos(true.yaw), 0.0])
+    est = ObjectEstimate(centre=true.centre + across * n,
+                         size=true.size - np.array([0, narrower, 0]), yaw=true.yaw)
+    r = robot.touch_sides(est)
+    assert r.estimate.size[1] == pytest.approx(true.size[1], abs=5e-4)
+    assert np.dot(r.estimate.centre - true.centre, n) == pytest.approx(0.0, abs=3e-4)
+    assert r.length_change == pytest.approx(narrower, abs=5e-4)
+    assert r.estimate.size[0] == est.size[0] and r.estimate.yaw == est.yaw
+    assert robot.disturbances == []
+
+
+def test_side_touch_over_empty_table_is_refused():
+    robot = _robot("glass_block", 0.0)
+    true = robot.true_estimate("glass_block")
+    est = ObjectEstimate(centre=true.centre + np.array([0.0, 0.15, 0.0]), size=true.size,
+                         yaw=true.yaw)
+    with pytest.raises(RobotError, match=r"side touch \(\+ side\): no face"):
+        robot.touch_sides(est)

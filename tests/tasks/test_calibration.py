@@ -147,9 +147,32 @@ def test_calibrated_discrimination_stops_sooner_on_a_separable_property():
     assert steps["cal"] < steps["raw"]
 
 
+def test_tempering_caps_the_exponent_at_one():
+    # The chain's case: every sample of an object repeats one value (one pose), held-out
+    # predictions are all right and the temperature fit sharpens; tempering must not.
+    X = np.array([0.549, 0.951, 0.747, 0.992, 0.755, 0.549, 0.549, 0.992, 0.951, 0.747])
+    y = np.array([0, 1, 2, 3, 4, 0, 0, 3, 1, 2])
+    node = {"_target_": "tactgp.models.OneVsAllGPC", "_partial_": True}
+    feats, labs = {"com": X[:, None]}, {"com": y}
+    sharp = ObservationModel.fit(node, feats, labs, calibration="temperature")
+    capped = ObservationModel.fit(node, feats, labs, calibration="tempering")
+    assert sharp.exponent(0, True) > 2.0
+    assert capped.exponent(0, True) == pytest.approx(1.0, abs=1e-3)
+    # ... and where the fit tempers (over-confident held-out outputs) the two agree
+    probs = torch.tensor([[0.9, 0.1], [0.9, 0.1], [0.2, 0.8], [0.8, 0.2]], dtype=torch.float64)
+    labels = torch.tensor([0, 1, 1, 0])
+    assert fit_exponent(probs, labels, None) < 1.0
+    assert fit_exponent(probs, labels, None, bounds=(0.05, 1.0)) == pytest.approx(
+        fit_exponent(probs, labels, None), rel=1e-3)
+    # the capped likelihood at the moved object's eta: no class above 0.9 from one CoM
+    lik = capped.likelihood_probs(0, np.array([0.608]), True)
+    assert float(lik.max()) < 0.9 < float(sharp.likelihood_probs(0, np.array([0.608]),
+                                                                   True).max())
+
+
 def test_bad_calibration_is_refused_by_name():
     X, y = _toy(3)
     node = {"_target_": "tactgp.models.OneVsAllGPC", "_partial_": True}
     with pytest.raises(ConfigError, match="calibration must be one of none, temperature, "
-                                          "got 'platt'"):
+                                          "tempering, got 'platt'"):
         ObservationModel.fit(node, {"stiffness": X}, {"stiffness": y}, calibration="platt")

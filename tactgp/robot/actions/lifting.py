@@ -25,6 +25,7 @@ from tactgp.robot.actions.runner import (
     Runner,
     action_physics,
     contact_z,
+    guarded_descent,
     plan_grasp,
     release,
     start_action,
@@ -304,7 +305,7 @@ def _lift_tries(
             )
         if attempt == 0:
             run.recorder.mark("approach")
-            run.move_free(wrist_at(plan, z), o.descend_speed, o)
+            guarded_descent(run, plan, z, o)
         else:
             run.new_recorder()
         run.recorder.mark("contact")

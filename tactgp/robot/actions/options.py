@@ -30,6 +30,13 @@ class GraspOptions:
         hover_clearance: height of the domes' lowest point above the object's top at the
             start (m).
         descend_speed: wrist speed while descending and rising (m/s).
+        guard_force: a fingertip whose |f_res| exceeds this while the hand descends
+            towards the object has met something (N): the descent stops there and the
+            action fails (:class:`~tactgp.robot.actions.runner.ApproachBlockedError`)
+            rather than push the finger on into it. Above the sensor noise (0.02 N per
+            axis: the norm of pure noise stays below 0.1 N) and well below what moves an
+            object (an unguarded descent onto a 60 mm bar's top pressed 700 N and
+            toppled it).
         close_counts_per_tick: counts each finger below the threshold advances per
             gripper tick: 1 count per 20 ms is 35 mm/s.
         finger_speed: fastest motion of a finger's servo target (m/s).
@@ -67,6 +74,7 @@ class GraspOptions:
     approach_clearance: float = 0.010
     hover_clearance: float = 0.030
     descend_speed: float = 0.10
+    guard_force: float = 0.3
     close_counts_per_tick: int = 1
     finger_speed: float = 0.10
     settle_time: float = 0.20

@@ -44,6 +44,27 @@ _PINCH_GROUPS: tuple[tuple[str, ...], ...] = (("A",), ("B", "C"))
 #: Largest distance between the pose asked of ToolDriver.reset and the wrist's (m).
 _MAX_RESET_ERROR = 0.001
 
+
+class ApproachBlockedError(RobotError):
+    """A fingertip met something while the hand descended towards an object.
+
+    The estimate is off (the object is wider or elsewhere than estimated, or a neighbour
+    stands in the fingers' path): going on would press the finger into it and push or
+    topple it. The descent stopped at the touch and the hand rose clear.
+
+    Attributes:
+        finger: the finger that touched.
+        point: `3` its sensor centre when the descent stopped (world frame, m).
+        force: its |f_res| then (N).
+    """
+
+    def __init__(self, finger: str, point: np.ndarray, force: float) -> None:
+        self.finger, self.point, self.force = finger, np.asarray(point, dtype=float), force
+        super().__init__(
+            f"finger {finger} met something while descending (|f_res| {force:.2f} N with its "
+            f"sensor at {np.round(self.point, 3).tolist()}): the estimate is off, so the "
+            "action stopped there instead of pushing on")
+
 def wrist_quat_for_yaw(yaw: float) -> np.ndarray:
     """Wrist orientation for grasping an object of yaw ``yaw``: tool axis down.
 
@@ -141,12 +162,13 @@ class Runner:
         duration: float,
         path: Callable[[float], np.ndarray] | None = None,
         on_tick: Callable[[np.ndarray], bool] | None = None,
+        on_sample: Callable[[np.ndarray], bool] | None = None,
     ) -> bool:
         """Run for ``duration`` s; ``path(t)`` gives the wrist position at t into it.
 
         Returns:
-            True if ``on_tick`` (called at each gripper tick with the newest sample)
-            asked to stop early.
+            True if ``on_tick`` (called at each gripper tick with the newest sample) or
+            ``on_sample`` (called at every sample with it) asked to stop early.
         """
         sim, d, tool, quat = self.sim, self.sim.data, self.tool, self.quat
         act = self._actuator_ids
@@ -176,6 +198,8 @@ class Runner:
                         ramping = True
             sim.step(steps)
             recorder.record()
+            if on_sample is not None and on_sample(recorder.latest):
+                return True
             if d.time >= self._next_tick - 1e-9:
                 self._next_tick += GRIPPER_PERIOD
                 if on_tick is not None:
@@ -189,14 +213,16 @@ class Runner:
         return np.array([self.counts[f] * gr.COUNT_TO_METRE for f in FINGERS])
 
     def move_wrist(self, target: np.ndarray, speed: float, smooth: bool = True,
-                   on_tick: Callable[[np.ndarray], bool] | None = None) -> bool:
+                   on_tick: Callable[[np.ndarray], bool] | None = None,
+                   on_sample: Callable[[np.ndarray], bool] | None = None) -> bool:
         """Move the wrist in a straight line to ``target`` at mean speed ``speed``.
 
         ``smooth`` uses a minimum-jerk profile (peak speed 1.875 x the mean): an abrupt
         stop would make a held object ring in the grasp and its friction forces
         oscillate for some 0.2 s. ``smooth=False`` moves at constant speed (the slide).
-        ``on_tick`` is called at every gripper tick (:meth:`advance`); if it asks to stop,
-        the wrist stays at the last target sent and True is returned.
+        ``on_tick`` is called at every gripper tick, ``on_sample`` at every sample
+        (:meth:`advance`); if one asks to stop, the wrist stays at the last target sent
+        and True is returned.
         """
         start = self.wrist.copy()
         target = np.asarray(target, dtype=float)
@@ -211,19 +237,38 @@ class Runner:
                 u = u * u * u * (10.0 + u * (-15.0 + 6.0 * u))
             return start + (target - start) * u
 
-        return self.advance(duration, path=path, on_tick=on_tick)
+        return self.advance(duration, path=path, on_tick=on_tick, on_sample=on_sample)
 
-    def move_free(self, target: np.ndarray, speed: float, options: GraspOptions) -> None:
+    def move_free(self, target: np.ndarray, speed: float, options: GraspOptions,
+                  guarded: bool = False) -> None:
         """:meth:`move_wrist` in free space: at ``options.free_timestep`` and with the
-        wrist target sent every ``options.free_wrist_period``; both restored after."""
+        wrist target sent every ``options.free_wrist_period``; both restored after.
+
+        ``guarded`` (the descent towards an object): every sample is watched, and the
+        first fingertip whose |f_res| exceeds ``options.guard_force`` stops the wrist
+        where it is (the arm's target is set to its measured pose) and raises
+        :class:`ApproachBlockedError`; the caller rises clear (:func:`release`).
+        """
         steps, every, dt = self.steps, self.wrist_every, self.sim.model.opt.timestep
         if options.free_timestep is not None:
             set_timestep(self, options.free_timestep)
         self.wrist_every = max(1, round(options.free_wrist_period / self.period))
+        limit = options.guard_force
+
+        def guard(sample: np.ndarray) -> bool:
+            return bool(np.max(np.einsum("ij,ij->i", sample, sample)) > limit * limit)
+
         try:
-            self.move_wrist(target, speed)
+            stopped = self.move_wrist(target, speed, on_sample=guard if guarded else None)
         finally:
             self.sim.model.opt.timestep, self.steps, self.wrist_every = dt, steps, every
+        if stopped:
+            self.wrist = self.tool.pose()[0]
+            self.tool.set_target(self.wrist, self.quat)
+            f_res = np.linalg.norm(self.recorder.latest, axis=1)
+            i = int(np.argmax(f_res))
+            point = self.sim.data.site_xpos[self.hand.site_index][i].copy()
+            raise ApproachBlockedError(FINGERS[i], point, float(f_res[i]))
 
     def _close_by(self, finger: str, step_counts: int, force: float) -> None:
         """Close ``finger`` by ``step_counts`` (not beyond fully closed); a finger already
@@ -492,11 +537,23 @@ def start_action(
     )
 
 
+def guarded_descent(run: Runner, plan: GraspPlan, sensor_z: float,
+                    options: GraspOptions) -> None:
+    """Descend from the hover pose to ``sensor_z``, watched by the fingertips
+    (:meth:`Runner.move_free`, guarded); a touch on the way stops the hand, which opens
+    and rises clear (:func:`release`) before :class:`ApproachBlockedError` is raised."""
+    try:
+        run.move_free(wrist_at(plan, sensor_z), options.descend_speed, options, guarded=True)
+    except ApproachBlockedError:
+        release(run, plan, options)
+        raise
+
+
 def descend_and_close(run: Runner, plan: GraspPlan, sensor_z: float,
                       options: GraspOptions) -> dict[str, int]:
     """Descend to ``sensor_z`` and close to light contact; phases approach, contact."""
     run.recorder.mark("approach")
-    run.move_free(wrist_at(plan, sensor_z), options.descend_speed, options)
+    guarded_descent(run, plan, sensor_z, options)
     run.recorder.mark("contact")
     return run.close_until(
         options.contact_force, options.contact_timeout, options.close_counts_per_tick
@@ -580,12 +637,14 @@ def balance_pinch(run: Runner, speed: float, tolerance: float, max_angle: float,
 
 __all__ = [
     "GRIPPER_PERIOD",
+    "ApproachBlockedError",
     "GraspPlan",
     "Runner",
     "action_physics",
     "balance_pinch",
     "contact_z",
     "descend_and_close",
+    "guarded_descent",
     "plan_grasp",
     "release",
     "set_timestep",

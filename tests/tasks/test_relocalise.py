@@ -1,0 +1,67 @@
+"""Re-localisation by touch in the chain's sampler (tactgp/tasks/chain.py, robot_sampler
+with ``relocalise``): an action that fails on a box too narrow for its object is followed
+by a side touch and succeeds on the touched width; a box whose object is another box's is
+dropped. Checked against the same press on the true pose."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tactgp.errors import ActionFailedError
+from tactgp.robot.robot import TactileRobot
+from tactgp.robot.scene import PlacedObject, Scene
+from tactgp.robot.signals import ObjectEstimate
+from tactgp.tasks.chain import robot_sampler
+
+NAME = "foam_ribbed"   # 70 mm wide
+
+
+def _robot() -> TactileRobot:
+    return TactileRobot(Scene([PlacedObject(NAME, (0.32, 0.5), 0.4)]), seed=0)
+
+
+def _narrow(true: ObjectEstimate) -> ObjectEstimate:
+    n = np.array([-np.sin(true.yaw), np.cos(true.yaw), 0.0])
+    return ObjectEstimate(centre=true.centre + 0.006 * n,
+                          size=true.size - np.array([0.0, 0.040, 0.0]), yaw=true.yaw)
+
+
+def test_a_failed_press_is_relocalised_and_repeated():
+    reference = robot_sampler(_robot(), [_robot().true_estimate(NAME)])(0, "stiffness")
+    robot = _robot()
+    true = robot.true_estimate(NAME)
+    estimates = [_narrow(true)]
+    with pytest.raises(ActionFailedError, match="met something while descending"):
+        robot_sampler(_robot(), estimates)(0, "stiffness")
+    sample = robot_sampler(robot, estimates, relocalise=True)
+    s = sample(0, "stiffness")
+    assert s[0] == pytest.approx(reference[0], rel=0.02)
+    assert robot.disturbances == []
+
+
+def test_a_piece_of_another_box_is_dropped():
+    robot = _robot()
+    true = robot.true_estimate(NAME)
+    u = np.array([np.cos(true.yaw), np.sin(true.yaw), 0.0])
+    piece = ObjectEstimate(centre=true.centre + 0.06 * u,
+                           size=np.array([0.07, 0.02, true.size[2]]), yaw=true.yaw)
+    sample = robot_sampler(robot, [true, piece], relocalise=True)
+    with pytest.raises(ActionFailedError, match=r"object 0's .*object 1 is dropped"):
+        sample(1, "stiffness")
+
+
+def test_a_press_next_to_a_neighbour_moves_along_the_length():
+    # glass_block 21 mm beside the bar's +y face, its near end 10 mm past the bar's centre:
+    # finger B, descending 25 mm from the centre, meets it; 40 mm further along it does not.
+    bar = PlacedObject("wood_bar_weighted", (0.32, 0.5), 0.0)
+    scene = Scene([bar, PlacedObject("glass_block", (0.39, 0.566), 0.0)])
+    robot = TactileRobot(scene, seed=0)
+    estimates = [robot.true_estimate("wood_bar_weighted"), robot.true_estimate("glass_block")]
+    with pytest.raises(ActionFailedError, match="finger B met something"):
+        robot_sampler(TactileRobot(scene, seed=0), estimates)(0, "stiffness")
+    s = robot_sampler(robot, estimates, relocalise=True)(0, "stiffness")
+    alone = TactileRobot(Scene([bar]), seed=0)
+    reference = robot_sampler(alone, [alone.true_estimate("wood_bar_weighted")])(0, "stiffness")
+    assert s[0] == pytest.approx(reference[0], rel=0.01)
+    assert robot.disturbances == []
