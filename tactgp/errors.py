@@ -27,6 +27,11 @@ class RobotError(TactgpError, RuntimeError):
     """The robot cannot do what was asked (unreachable target, IK failure, failed grasp)."""
 
 
+class PlacementError(RobotError):
+    """A pose the robot was placed at intersects something (a start pose inside an object
+    or through a neighbour): nothing was stepped."""
+
+
 class PhysicsDivergenceError(RobotError):
     """The simulation diverged (MuJoCo warning, NaN/inf in the state); no data is returned."""
 

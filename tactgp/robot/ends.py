@@ -11,8 +11,9 @@ the same object gave eta 0.26 in one layout and 0.71 in another (the demo, tunin
 
 How. Finger A, in the probing posture (B and C folded back, as when exploring), probes
 along the object's axis towards each end face (:func:`tactgp.robot.probe.probe_line`):
-from ``clearance`` beyond the estimated end, at half the object's estimated height, for
-at most ``clearance + reach``. The contact (A's leading point at the touch's onset) is
+from ``clearance`` beyond the estimated end (``far_clearance`` where that start pose
+intersects something: the object reaches further), at half the object's estimated
+height, for at most ``clearance + reach``. The contact (A's leading point at the touch's onset) is
 the end face. The new centre along the length is midway between the two, the new length
 their distance; yaw, width, height and the centre across the width are kept.
 
@@ -36,7 +37,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from tactgp.errors import ConfigError, RobotError
+from tactgp.errors import ConfigError, PlacementError, RobotError
 from tactgp.robot.probe import ProbeConfig, probe_line
 from tactgp.robot.sensors import SensorModel
 from tactgp.robot.signals import ObjectEstimate, ProbeSignals
@@ -51,22 +52,28 @@ class EndTouchOptions:
         clearance: how far beyond the estimated end face the leading point starts (m).
             Localisation's errors along the length are mostly under 10 mm; 30 mm clears
             them and keeps the hand off E1's 20 mm neighbours' faces' far side.
-        reach: how far past the estimated end face the probe goes at most (m).
+        reach: how far past the estimated end face the probe goes at most (m): a box
+            too long by up to this per end (a cluster that took in stray contacts, or
+            a neighbour's: 100 mm too long in the demo) still finds the face.
         max_correction: the largest accepted distance between an estimated and a touched
             end face (m).
+        far_clearance: where the probe starts instead when the start at ``clearance``
+            intersects something (m): the box is too short (one bar split into two
+            boxes) and the start lay inside the object.
         height_fraction: the probe's height above the table, as a fraction of the
             estimated height.
         probe: the probe's speeds and thresholds (:class:`~tactgp.robot.probe.ProbeConfig`).
     """
 
     clearance: float = 0.03
-    reach: float = 0.03
-    max_correction: float = 0.025
+    reach: float = 0.08
+    max_correction: float = 0.08
     height_fraction: float = 0.5
+    far_clearance: float = 0.08
     probe: ProbeConfig = field(default_factory=ProbeConfig)
 
     def __post_init__(self) -> None:
-        for name in ("clearance", "reach", "max_correction"):
+        for name in ("clearance", "reach", "max_correction", "far_clearance"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
                 raise ConfigError(f"end touch {name} must be positive (m), got {v!r}")
@@ -108,10 +115,16 @@ def _touch_pair(world: World, sensor: SensorModel, estimate: ObjectEstimate, axi
     z = world.workspace.lower[2] + o.height_fraction * float(estimate.size[2])
     faces, probes = [], []
     for sign in (1.0, -1.0):
-        start = c + sign * (half + o.clearance) * axis
-        start[2] = z
-        res = probe_line(world, start, -sign * axis, o.clearance + o.reach, sensor=sensor,
-                         config=o.probe)
+        for clearance in (o.clearance, o.far_clearance):
+            start = c + sign * (half + clearance) * axis
+            start[2] = z
+            try:
+                res = probe_line(world, start, -sign * axis, clearance + o.reach,
+                                 sensor=sensor, config=o.probe)
+                break
+            except PlacementError:
+                if clearance >= o.far_clearance:
+                    raise
         probes.append(res)
         label = f"{what} ({'+' if sign > 0 else '-'} {face})"
         if res.contact is None:
@@ -154,7 +167,8 @@ def touch_ends(world: World, sensor: SensorModel, estimate: ObjectEstimate,
 #: The side touch's settings: the localisation's width errors are larger than its length
 #: errors where it went wrong (a bar split into two boxes 18-22 mm wide, 33-60 mm objects),
 #: so it starts further out and accepts larger corrections.
-SIDE_TOUCH = EndTouchOptions(clearance=0.035, reach=0.035, max_correction=0.035)
+SIDE_TOUCH = EndTouchOptions(clearance=0.035, reach=0.035, max_correction=0.035,
+                             far_clearance=0.07)
 
 
 def touch_sides(world: World, sensor: SensorModel, estimate: ObjectEstimate,

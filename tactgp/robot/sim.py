@@ -19,7 +19,7 @@ from typing import Protocol
 import mujoco
 import numpy as np
 
-from tactgp.errors import PhysicsDivergenceError, RobotError
+from tactgp.errors import PhysicsDivergenceError, PlacementError
 
 #: Deepest penetration (m) a placed (teleported) robot may have with anything: deeper, and
 #: stepping on would blow the contact apart.
@@ -31,12 +31,12 @@ def check_placement(model: mujoco.MjModel, data: mujoco.MjData, where: str) -> N
     by more than :data:`MAX_PLACEMENT_PENETRATION`; ``where`` begins the message.
 
     Raises:
-        RobotError: naming the two bodies and the depth.
+        PlacementError: naming the two bodies and the depth.
     """
     for c in data.contact[: data.ncon]:
         if c.dist < -MAX_PLACEMENT_PENETRATION:
             a, b = (model.body(model.geom_bodyid[g]).name for g in c.geom)
-            raise RobotError(
+            raise PlacementError(
                 f"{where}, {a!r} penetrates {b!r} by {-c.dist * 1e3:.1f} mm: the pose is not "
                 "reachable without collision"
             )

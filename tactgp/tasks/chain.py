@@ -535,11 +535,19 @@ def _recognise(cfg, robot, estimates, report, scene, learning, learned, unknown,
     def on_sample(i, prop, x, seconds):
         _log(show, f"      {prop:<9} on object {i}: {_feature_text(x)}  {seconds:.1f} s")
 
-    sample = robot_sampler(robot, estimates, texture_descriptor=str(cfg.learn.texture_descriptor),
-                           com_gamma=float(cfg.learn.com_gamma), refine=refine_options(cfg),
-                           touch_ends=bool(cfg.robot.get("touch_ends", False)),
-                           relocalise=bool(cfg.robot.get("relocalise", False)),
-                           on_sample=on_sample)
+    act = robot_sampler(robot, estimates, texture_descriptor=str(cfg.learn.texture_descriptor),
+                        com_gamma=float(cfg.learn.com_gamma), refine=refine_options(cfg),
+                        touch_ends=bool(cfg.robot.get("touch_ends", False)),
+                        relocalise=bool(cfg.robot.get("relocalise", False)),
+                        on_sample=on_sample)
+
+    def sample(i: int, prop: str) -> np.ndarray:
+        try:
+            return act(i, prop)
+        except ActionFailedError as exc:
+            _log(show, f"      {prop:<9} on object {i} failed: {exc}")
+            raise
+
     what = ("discriminating" if target is None
             else f"searching for the target {learned[target]!r}")
     selector = cfg.acquisition.action._target_.rsplit('.', 1)[-1]

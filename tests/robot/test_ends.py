@@ -36,6 +36,20 @@ def test_touched_ends_give_the_true_length_and_centre(name, yaw, shift, stretch)
     assert robot.disturbances == []
 
 
+@pytest.mark.parametrize("stretch", [-0.09, 0.12])
+def test_ends_far_from_a_bad_box_are_found(stretch):
+    # A box 45 mm too short per end (the start at 30 mm lies inside the bar: the far start
+    # is used) and one 60 mm too long per end (the probe reaches 80 mm past the estimate).
+    robot = _robot("wood_bar_grooved", 0.5)
+    true = robot.true_estimate("wood_bar_grooved")
+    est = ObjectEstimate(centre=true.centre, size=true.size + np.array([stretch, 0, 0]),
+                         yaw=true.yaw)
+    r = robot.touch_ends(est)
+    assert r.estimate.size[0] == pytest.approx(true.size[0], abs=5e-4)
+    assert np.linalg.norm(r.estimate.centre[:2] - true.centre[:2]) < 5e-4
+    assert robot.disturbances == []
+
+
 def test_a_touch_far_from_its_estimate_is_refused():
     robot = _robot("glass_block", 0.0)
     true = robot.true_estimate("glass_block")
