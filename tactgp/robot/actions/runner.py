@@ -65,6 +65,7 @@ class ApproachBlockedError(RobotError):
             f"sensor at {np.round(self.point, 3).tolist()}): the estimate is off, so the "
             "action stopped there instead of pushing on")
 
+
 def wrist_quat_for_yaw(yaw: float) -> np.ndarray:
     """Wrist orientation for grasping an object of yaw ``yaw``: tool axis down.
 
