@@ -70,9 +70,9 @@ from gymnasium import spaces
 
 from tactgp.errors import ConfigError, InvalidInputError, RobotError
 from tactgp.robot.objects import ObjectSpec, load_catalogue
+from tactgp.robot.profile import load_profile
 from tactgp.robot.robot import PROBE_MODES, TactileRobot
 from tactgp.robot.scene import DEFAULT_MIN_GAP, Scene, generate_scene, validate
-from tactgp.robot.sensors import SensorConfig
 from tactgp.robot.signals import ObjectEstimate, ProbeSignals
 from tactgp.robot.workspace import DIRECTIONS, Workspace
 from tactgp.tasks.explore import (
@@ -198,6 +198,9 @@ class TactileExplorationEnv(ap_gym.ActivePerceptionEnv):
         force_trace: add finger A's force trace to the observation (dynamic mode only).
         map_resolution: side of an object-map cell (m).
         sensor_noise: the fingertip sensors' Gaussian noise per axis (N).
+        profile: the robot profile (``robot.profile``: ``ideal`` or ``realistic``,
+            :mod:`tactgp.robot.profile`): which of the sensors' departures from the true
+            force are simulated besides the noise.
         workspace: the workspace (default :class:`Workspace`).
         catalogue: the objects by name (the package catalogue by default).
 
@@ -220,6 +223,7 @@ class TactileExplorationEnv(ap_gym.ActivePerceptionEnv):
         force_trace: bool = False,
         map_resolution: float = DEFAULT_MAP_RESOLUTION,
         sensor_noise: float = 0.02,
+        profile: str = "ideal",
         workspace: Workspace | None = None,
         catalogue: Mapping[str, ObjectSpec] | None = None,
     ) -> None:
@@ -238,7 +242,7 @@ class TactileExplorationEnv(ap_gym.ActivePerceptionEnv):
         self.allow_touching = bool(allow_touching)
         self.probe_mode = probe_mode
         self.force_trace = force_trace
-        self.sensor_config = SensorConfig(noise_std=sensor_noise)
+        self.sensor_config = load_profile(profile).sensor_config(sensor_noise)
         self.workspace = workspace if workspace is not None else Workspace()
         self.catalogue = catalogue if catalogue is not None else load_catalogue()
         self.map_resolution = float(map_resolution)

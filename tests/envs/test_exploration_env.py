@@ -243,11 +243,30 @@ def test_loss_torch_matches_numpy() -> None:
     assert n[0] == pytest.approx(np.mean(-(t[0] * np.log(p) + (1 - t[0]) * np.log(1 - p))))
 
 
+def test_realistic_profile_reaches_the_env_sensors() -> None:
+    from tactgp.robot.profile import load_profile
+
+    traces = {}
+    for name in ("ideal", "realistic"):
+        env = TactileExplorationEnv(budget=2, probe_mode="dynamic", force_trace=True,
+                                    profile=name)
+        assert env.sensor_config == load_profile(name).sensor_config(0.02)
+        env.reset(seed=0, options={"scene": GLASS})
+        obs, *_ = probe(env, "X+", (0.5, 0.03))
+        assert obs["contact"] == 1 and abs(obs["depth"][0] - 0.24) < 2e-3
+        traces[name] = obs["force_trace"][:, 1:]
+    # the same probe read through another sensor: the readings differ
+    n = min(len(traces["ideal"]), len(traces["realistic"]))
+    assert not np.allclose(traces["ideal"][:n], traces["realistic"][:n], atol=1e-3)
+
+
 def test_bad_settings_and_inputs_name_the_value(tmp_path) -> None:
     with pytest.raises(ConfigError, match="'fast'"):
         TactileExplorationEnv(probe_mode="fast")
     with pytest.raises(ConfigError, match="dynamic"):
         TactileExplorationEnv(force_trace=True)
+    with pytest.raises(ConfigError, match=r"robot\.profile must be one of .*got 'lab'"):
+        TactileExplorationEnv(profile="lab")
     with pytest.raises(ConfigError, match=r"budget must be an integer >= 1, got 0"):
         TactileExplorationEnv(budget=0)
     with pytest.raises(ConfigError, match=r"0\.03 m does not divide"):
