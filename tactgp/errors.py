@@ -6,6 +6,8 @@ of these, with a message that names the value and says what would be valid.
 
 from __future__ import annotations
 
+import numpy as np
+
 
 class TactgpError(Exception):
     """Base class of tactgp's own errors."""
@@ -30,6 +32,27 @@ class RobotError(TactgpError, RuntimeError):
 class PlacementError(RobotError):
     """A pose the robot was placed at intersects something (a start pose inside an object
     or through a neighbour): nothing was stepped."""
+
+
+class ApproachBlockedError(RobotError):
+    """A fingertip met something while the hand descended towards an object.
+
+    The estimate is off (the object is wider or elsewhere than estimated, or a neighbour
+    stands in the fingers' path): going on would press the finger into it and push or
+    topple it. The descent stopped at the touch and the hand rose clear.
+
+    Attributes:
+        finger: the finger that touched.
+        point: `3` its sensor centre when the descent stopped (world frame, m).
+        force: its |f_res| then (N).
+    """
+
+    def __init__(self, finger: str, point: np.ndarray, force: float) -> None:
+        self.finger, self.point, self.force = finger, np.asarray(point, dtype=float), force
+        super().__init__(
+            f"finger {finger} met something while descending (|f_res| {force:.2f} N with its "
+            f"sensor at {np.round(self.point, 3).tolist()}): the estimate is off, so the "
+            "action stopped there instead of pushing on")
 
 
 class PhysicsDivergenceError(RobotError):

@@ -61,7 +61,7 @@ CALIBRATIONS = ("none", "temperature", "tempering")
 #: repeatability within a pose, not the spread between layouts that recognition meets
 #: (the same object gave 0.608 after it was moved). The fit then sharpens (beta 6.6 on
 #: that CoM feature), and one CoM observation decided wrongly above 0.9 (the demo, 5 of
-#: 16 wrong decisions on tuning seeds 110-121). Capped at 1, only the evidence that the
+#: 13 wrong decisions on tuning seeds 110-121). Capped at 1, only the evidence that the
 #: classifier is over-confident is used.
 TEMPERING_MAX = 1.0
 

@@ -47,9 +47,14 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from tactgp.acquisition.learning import DEFAULT_PROPERTY_NAMES
-from tactgp.errors import ActionFailedError, ConfigError, PhysicsDivergenceError, RobotError
+from tactgp.errors import (
+    ActionFailedError,
+    ApproachBlockedError,
+    ConfigError,
+    PhysicsDivergenceError,
+    RobotError,
+)
 from tactgp.recording import RobotLogger
-from tactgp.robot.actions.runner import ApproachBlockedError
 from tactgp.robot.objects import load_catalogue
 from tactgp.robot.refine import RefineOptions
 from tactgp.robot.robot import TactileRobot
@@ -89,10 +94,10 @@ def estimates_from_report(report: dict) -> list[ObjectEstimate]:
 #: neighbour on the way down (m): the fingers' pair B/C spans 50 mm along the length.
 NEIGHBOUR_SHIFTS = (0.02, 0.04)
 #: The least distance between a moved grasp's centre and the object's ends (m): B and C
-#: sit 25 mm either side of it, and each fingertip's 20 mm pad must stay on the face.
+#: sit 25 mm either side of it and are 18 mm wide, which leaves 11 mm to spare.
 GRASP_END_MARGIN = 0.045
-#: A finger stopped within this of another object's box (m) met that object: the finger's
-#: sensor centre lies about its dome radius plus half its width from its outer side.
+#: A finger stopped within this of another object's box (m) is taken to have met that
+#: object: the 10 mm dome plus half the 18 mm finger, rounded up (set, not tuned).
 NEIGHBOUR_REACH = 0.025
 
 
@@ -100,26 +105,18 @@ def _as_estimate(refined: ObjectEstimate | dict) -> ObjectEstimate:
     return ObjectEstimate.from_dict(refined) if isinstance(refined, dict) else refined
 
 
-def _in_box(xy: np.ndarray, box: ObjectEstimate, margin: float) -> bool:
-    u = np.array([math.cos(box.yaw), math.sin(box.yaw)])
-    d = np.asarray(xy, dtype=float)[:2] - np.asarray(box.centre[:2], dtype=float)
-    along, across = float(d @ u), float(d @ np.array([-u[1], u[0]]))
-    return abs(along) <= box.size[0] / 2 + margin and abs(across) <= box.size[1] / 2 + margin
-
-
-def _near_other(point: np.ndarray, estimates: Sequence[ObjectEstimate], i: int) -> int | None:
-    """The other estimate within :data:`NEIGHBOUR_REACH` of a stopped finger, if any."""
-    for j, other in enumerate(estimates):
-        if j != i and _in_box(point, other, NEIGHBOUR_REACH):
-            return j
-    return None
-
-
-def _containing(est: ObjectEstimate, estimates: Sequence[ObjectEstimate], i: int
-                ) -> int | None:
-    """The index of another estimate whose box holds ``est``'s centre, if any."""
-    for j, other in enumerate(estimates):
-        if j != i and _in_box(est.centre, other, 0.0):
+def _other_box(xy: np.ndarray, estimates: Sequence[ObjectEstimate], i: int,
+               margin: float = 0.0) -> int | None:
+    """The index of an estimate other than ``i`` whose box, grown by ``margin`` (m),
+    holds the point ``xy``, if any."""
+    p = np.asarray(xy, dtype=float)[:2]
+    for j, box in enumerate(estimates):
+        if j == i:
+            continue
+        u = np.array([math.cos(box.yaw), math.sin(box.yaw)])
+        d = p - np.asarray(box.centre[:2], dtype=float)
+        along, across = float(d @ u), float(d @ np.array([-u[1], u[0]]))
+        if abs(along) <= box.size[0] / 2 + margin and abs(across) <= box.size[1] / 2 + margin:
             return j
     return None
 
@@ -219,8 +216,8 @@ def robot_sampler(
                 raise ActionFailedError(f"{prop} on object {i}: {exc}") from exc
             first = exc
         if (isinstance(first, ApproachBlockedError) and prop != "com"
-                and _containing(estimates[i], estimates, i) is None):
-            other = _near_other(first.point, estimates, i)
+                and _other_box(estimates[i].centre, estimates, i) is None):
+            other = _other_box(first.point, estimates, i, NEIGHBOUR_REACH)
             if other is not None:
                 return act_shifted(i, prop, first, other)
         try:
@@ -228,7 +225,7 @@ def robot_sampler(
         except RobotError as exc:
             raise ActionFailedError(f"{prop} on object {i}: {first}; re-localising it by "
                                     f"touch failed too: {exc}") from exc
-        other = _containing(est, estimates, i)
+        other = _other_box(est.centre, estimates, i)
         if other is not None:
             raise ActionFailedError(
                 f"{prop} on object {i}: {first}; the faces touched there are object "
@@ -320,6 +317,16 @@ def refine_options(cfg: DictConfig) -> RefineOptions:
     default, 10 degrees, covers E2's errors)."""
     return RefineOptions(max_yaw_correction=math.radians(float(cfg.robot.refine_max_yaw_deg)),
                          max_shift=float(cfg.robot.refine_max_shift))
+
+
+def _config_sampler(cfg: DictConfig, robot: TactileRobot, estimates, on_sample
+                    ) -> Callable[[int, str], np.ndarray]:
+    """:func:`robot_sampler` with the chain's settings (``learn`` and ``robot``)."""
+    return robot_sampler(robot, estimates, texture_descriptor=str(cfg.learn.texture_descriptor),
+                         com_gamma=float(cfg.learn.com_gamma), refine=refine_options(cfg),
+                         touch_ends=bool(cfg.robot.get("touch_ends", False)),
+                         relocalise=bool(cfg.robot.get("relocalise", False)),
+                         on_sample=on_sample)
 
 
 def _target_index(target: object, learned: Sequence[str]) -> int:
@@ -445,11 +452,7 @@ def _learn(cfg, robot, estimates, names, props, logger, show, n_true):
         _log(show, f"      sample {n_actions[0]:>2}: {prop:<9} on object {i} "
                    f"({names[i]}): {_feature_text(x)}  {seconds:.1f} s")
 
-    sample = robot_sampler(robot, estimates, texture_descriptor=str(lc.texture_descriptor),
-                           com_gamma=float(lc.com_gamma), refine=refine_options(cfg),
-                           touch_ends=bool(cfg.robot.get("touch_ends", False)),
-                           relocalise=bool(cfg.robot.get("relocalise", False)),
-                           on_sample=on_sample)
+    sample = _config_sampler(cfg, robot, estimates, on_sample)
     _log(show, f"[2/4] learning the objects actively: one-shot start, then "
                f"{cfg.acquisition.learning._target_.rsplit('.', 1)[-1]} up to "
                f"{lc.budget} samples in all")
@@ -535,11 +538,7 @@ def _recognise(cfg, robot, estimates, report, scene, learning, learned, unknown,
     def on_sample(i, prop, x, seconds):
         _log(show, f"      {prop:<9} on object {i}: {_feature_text(x)}  {seconds:.1f} s")
 
-    act = robot_sampler(robot, estimates, texture_descriptor=str(cfg.learn.texture_descriptor),
-                        com_gamma=float(cfg.learn.com_gamma), refine=refine_options(cfg),
-                        touch_ends=bool(cfg.robot.get("touch_ends", False)),
-                        relocalise=bool(cfg.robot.get("relocalise", False)),
-                        on_sample=on_sample)
+    act = _config_sampler(cfg, robot, estimates, on_sample)
 
     def sample(i: int, prop: str) -> np.ndarray:
         try:

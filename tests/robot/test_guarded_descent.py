@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tactgp.robot.actions.runner import ApproachBlockedError
+from tactgp.errors import ApproachBlockedError
 from tactgp.robot.robot import TactileRobot
 from tactgp.robot.scene import PlacedObject, Scene
 from tactgp.robot.signals import ObjectEstimate

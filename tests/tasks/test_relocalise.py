@@ -28,7 +28,8 @@ def _narrow(true: ObjectEstimate) -> ObjectEstimate:
 
 
 def test_a_failed_press_is_relocalised_and_repeated():
-    reference = robot_sampler(_robot(), [_robot().true_estimate(NAME)])(0, "stiffness")
+    alone = _robot()
+    reference = robot_sampler(alone, [alone.true_estimate(NAME)])(0, "stiffness")
     robot = _robot()
     true = robot.true_estimate(NAME)
     estimates = [_narrow(true)]

@@ -32,10 +32,10 @@ class GraspOptions:
         descend_speed: wrist speed while descending and rising (m/s).
         guard_force: a fingertip whose |f_res| exceeds this while the hand descends
             towards the object has met something (N): the descent stops there and the
-            action fails (:class:`~tactgp.robot.actions.runner.ApproachBlockedError`)
+            action fails (:class:`~tactgp.errors.ApproachBlockedError`)
             rather than push the finger on into it. Above the sensor noise (0.02 N per
             axis: the norm of pure noise stays below 0.1 N) and well below what moves an
-            object (an unguarded descent onto a 60 mm bar's top pressed 700 N and
+            object (an unguarded descent onto a 60 mm bar's top pressed 718 N and
             toppled it).
         close_counts_per_tick: counts each finger below the threshold advances per
             gripper tick: 1 count per 20 ms is 35 mm/s.

@@ -29,7 +29,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from tactgp.errors import InvalidInputError, RobotError
+from tactgp.errors import ApproachBlockedError, InvalidInputError, RobotError
 from tactgp.robot import gripper as gr
 from tactgp.robot.actions.options import GraspOptions
 from tactgp.robot.gripper import GripperHandles
@@ -43,27 +43,6 @@ GRIPPER_PERIOD = 1.0 / gr.COMMAND_RATE_HZ
 _PINCH_GROUPS: tuple[tuple[str, ...], ...] = (("A",), ("B", "C"))
 #: Largest distance between the pose asked of ToolDriver.reset and the wrist's (m).
 _MAX_RESET_ERROR = 0.001
-
-
-class ApproachBlockedError(RobotError):
-    """A fingertip met something while the hand descended towards an object.
-
-    The estimate is off (the object is wider or elsewhere than estimated, or a neighbour
-    stands in the fingers' path): going on would press the finger into it and push or
-    topple it. The descent stopped at the touch and the hand rose clear.
-
-    Attributes:
-        finger: the finger that touched.
-        point: `3` its sensor centre when the descent stopped (world frame, m).
-        force: its |f_res| then (N).
-    """
-
-    def __init__(self, finger: str, point: np.ndarray, force: float) -> None:
-        self.finger, self.point, self.force = finger, np.asarray(point, dtype=float), force
-        super().__init__(
-            f"finger {finger} met something while descending (|f_res| {force:.2f} N with its "
-            f"sensor at {np.round(self.point, 3).tolist()}): the estimate is off, so the "
-            "action stopped there instead of pushing on")
 
 
 def wrist_quat_for_yaw(yaw: float) -> np.ndarray:
