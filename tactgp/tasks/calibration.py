@@ -89,9 +89,8 @@ def _refit_fixed(clf: Any) -> Any:
     from sklearn.base import clone
 
     copy = clone(clf)
-    if hasattr(clf, "lengthscale_") and "hyperparameters" in copy.get_params():
-        copy.set_params(hyperparameters="fixed", lengthscale=clf.lengthscale_.tolist(),
-                        outputscale=clf.outputscale_.tolist())
+    if hasattr(clf, "warm_start_params"):
+        copy.set_params(**clf.warm_start_params())
     return copy
 
 

@@ -223,8 +223,7 @@ def fit_classifier(
     if warm_from is None:
         clf = factory()
     else:
-        clf = factory(hyperparameters="fixed", lengthscale=warm_from.lengthscale_.tolist(),
-                      outputscale=warm_from.outputscale_.tolist())
+        clf = factory(**warm_from.warm_start_params())
     X = np.asarray(X, dtype=np.float64)
     # scikit-learn classifiers take 2-d X only; a 1-d X is one feature per sample.
     clf.fit(X.reshape(len(X), -1) if X.ndim == 1 else X, np.asarray(y))
@@ -413,7 +412,7 @@ def learn_objects(
         budget: Total samples, the KN start samples included (the paper's 45).
         retune_every: Re-estimate a property's hyperparameters at every r-th refit of
             its classifier; the refits in between keep them fixed (warm start; needs a
-            classifier with ``lengthscale_`` / ``outputscale_``). 1: always re-estimate.
+            classifier with ``warm_start_params``). 1: always re-estimate.
         entropy_patience: Stop early once the mean pair entropy has not fallen below
             its lowest earlier value by more than ``entropy_tol`` for this many chosen
             samples in a row; ``None`` (default): spend the whole budget.
@@ -466,11 +465,11 @@ def learn_objects(
 
     for k in range(K):
         refit(k)
-    if retune_every > 1 and not hasattr(classifiers[0], "lengthscale_"):
+    if retune_every > 1 and not hasattr(classifiers[0], "warm_start_params"):
         raise ConfigError(
-            f"retune_every = {retune_every} warm-starts with fixed lengthscale_ and "
-            f"outputscale_, which {type(classifiers[0]).__name__} does not have; use "
-            f"retune_every = 1 or OneVsAllGPC"
+            f"retune_every = {retune_every} warm-starts with the fitted hyperparameters "
+            f"(warm_start_params), which {type(classifiers[0]).__name__} does not have; "
+            f"use retune_every = 1 or OneVsAllGPC"
         )
     # tuned[k]: property k's last fit that estimated the hyperparameters, the warm
     # start of its refits until the next re-estimate; refits[k] counts its refits.

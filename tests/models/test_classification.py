@@ -172,6 +172,67 @@ def test_fixed_warm_start_reproduces_mle_fit():
                                atol=1e-8, rtol=0)
 
 
+def test_two_scale_kernel_matches_sklearn():
+    """The fine component is a second RBF added to the kernel: the same Laplace evidence
+    and outputs as scikit-learn's GPC with the kernel sf2 RBF(l) + sg2 RBF(lg)."""
+    (X, y), (Xt, _) = tactile_like(7, n_classes=2, n_train=20, n_test=10, d=2)
+    l, sf2, lg, sg2 = 1.5, 2.0, 0.3, 1.0
+    clf = OneVsAllGPC(hyperparameters="fixed", lengthscale=l, outputscale=sf2,
+                      fine_lengthscale=lg, fine_outputscale=sg2).fit(X, y)
+    scaler = StandardScaler().fit(X)
+    kernel = (ConstantKernel(sf2, "fixed") * RBF(l, "fixed")
+              + ConstantKernel(sg2, "fixed") * RBF(lg, "fixed"))
+    ref = GaussianProcessClassifier(kernel=kernel, optimizer=None).fit(
+        scaler.transform(X), y)
+    assert float(clf.log_marginal_likelihood_[1]) == pytest.approx(
+        ref.log_marginal_likelihood_value_, abs=1e-6)
+    np.testing.assert_allclose(clf.positive_proba(Xt)[:, 1].numpy(),
+                               ref.predict_proba(scaler.transform(Xt))[:, 1], atol=0.02)
+
+
+def quantised_1d(repeats):
+    """A 1-D feature as the CoM search's eta: each of 4 classes takes 3 exact values, and
+    the classes' values interleave 5e-5 apart inside blocks 0.05 apart (spread 0.1)."""
+    values = np.array([[0.3 + 0.05 * j + 5e-5 * c for j in range(3)] for c in range(4)])
+    X = np.repeat(values.reshape(-1), repeats)[:, None]
+    y = np.repeat(np.repeat(np.arange(4), 3), repeats)
+    return X, y
+
+
+def test_fine_component_resolves_repeated_values_and_is_left_out_elsewhere():
+    X, y = quantised_1d(3)
+    Xt, yt = quantised_1d(1)
+    fine = OneVsAllGPC().fit(X, y)
+    single = OneVsAllGPC(fine_outputscales=(0.0,)).fit(X, y)
+    # The evidence picks the fine component for every class, which then tells the
+    # interleaved values apart; the broad RBF alone cannot (its smallest lengthscale is
+    # 0.011 standardised units, the classes lie 0.0012 apart: it gets the blocks' end
+    # classes and mixes the middle ones).
+    assert bool((fine.fine_outputscale_ > 0).all())
+    assert float(np.mean(fine.predict(Xt) == yt)) == 1.0
+    assert float(np.mean(single.predict(Xt) == yt)) < 0.7
+    assert bool((fine.log_marginal_likelihood_ > single.log_marginal_likelihood_).all())
+    # Continuous, well-separated clusters: no repeated values, the fine component only
+    # costs evidence and is left out (the fit equals the single RBF's).
+    (Xc, yc), (Xct, _) = tactile_like(3, d=1, sep=3.0)
+    both = OneVsAllGPC().fit(Xc, yc)
+    assert both.fine_outputscale_.tolist() == [0.0] * 5
+    torch.testing.assert_close(
+        both.predict_proba_tensor(Xct),
+        OneVsAllGPC(fine_outputscales=(0.0,)).fit(Xc, yc).predict_proba_tensor(Xct))
+
+
+def test_warm_start_params_keep_the_fine_component():
+    X, y = quantised_1d(2)
+    mle = OneVsAllGPC().fit(X, y)
+    params = mle.warm_start_params()
+    assert params["hyperparameters"] == "fixed"
+    assert params["fine_outputscale"] == mle.fine_outputscale_.tolist()
+    warm = OneVsAllGPC().set_params(**params).fit(X, y)
+    torch.testing.assert_close(warm.predict_proba_tensor(X), mle.predict_proba_tensor(X),
+                               atol=1e-8, rtol=0)
+
+
 def test_string_labels_and_standardisation_stored():
     (X, y), (Xt, _) = tactile_like(7, n_classes=3)
     names = np.array(["sponge", "can", "box"])[y]
@@ -246,5 +307,13 @@ def test_unknown_options_named():
         DirichletGPC(alpha_epsilon=1.5).fit(X, y)
     with pytest.raises(ConfigError, match=r"num_samples must be an integer >= 1, got 2\.5"):
         DirichletGPC(num_samples=2.5).fit(X, y)
+    with pytest.raises(ConfigError, match=r"fine_outputscales must be .*non-negative.*"
+                                          r"got \(0\.0, -1\.0\)"):
+        OneVsAllGPC(fine_outputscales=(0.0, -1.0)).fit(X, y)
+    with pytest.raises(ConfigError, match=r"fine_lengthscale must be a positive number, got 0"):
+        OneVsAllGPC(fine_lengthscale=0).fit(X, y)
+    with pytest.raises(InvalidInputError, match=r"fine_outputscale must be .*got -2"):
+        OneVsAllGPC(hyperparameters="fixed", lengthscale=1.0, outputscale=1.0,
+                    fine_outputscale=-2).fit(X, y)
     with pytest.raises(InvalidInputError, match="3 positive numbers"):
         OneVsAllGPC(hyperparameters="fixed", lengthscale=[1.0, 2.0], outputscale=1.0).fit(X, y)

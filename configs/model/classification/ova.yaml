@@ -9,3 +9,9 @@ prior_mean: zero
 # Lengthscale grid x sqrt(d) C^(-1/d) (C classes): resolves 1-D features (stiffness, CoM);
 # false: x sqrt(d) only (the grid before December 2026).
 class_spacing: true
+# Two-scale kernel: a fine RBF (lengthscale in standardised units) added to the broad one,
+# its signal variance chosen by the marginal likelihood from fine_outputscales (0: none).
+# It follows the CoM feature's exactly repeated values (docs/method.md section 3,
+# "Choice (the two-scale kernel)"); [0.0] is the single RBF of the runs before it.
+fine_lengthscale: 0.0005
+fine_outputscales: [0.0, 1.0]

@@ -34,6 +34,8 @@ from __future__ import annotations
 
 from tactgp.models.classification._base import (
     CLASSIFIER_MODES,
+    DEFAULT_FINE_LENGTHSCALE,
+    DEFAULT_FINE_OUTPUTSCALES,
     DEFAULT_LENGTHSCALE_FACTORS,
     DEFAULT_OUTPUTSCALES,
     DIRICHLET_PROBABILITIES,
@@ -45,6 +47,8 @@ from tactgp.models.classification.ova import OneVsAllGPC
 
 __all__ = [
     "CLASSIFIER_MODES",
+    "DEFAULT_FINE_LENGTHSCALE",
+    "DEFAULT_FINE_OUTPUTSCALES",
     "DEFAULT_LENGTHSCALE_FACTORS",
     "DEFAULT_OUTPUTSCALES",
     "DIRICHLET_PROBABILITIES",

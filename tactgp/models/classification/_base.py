@@ -39,6 +39,24 @@ DIRICHLET_PROBABILITIES = ("sample", "moment")
 DEFAULT_LENGTHSCALE_FACTORS: tuple[float, ...] = (0.044, 0.0875, 0.175, 0.35, 0.7, 1.4, 2.8)
 DEFAULT_OUTPUTSCALES: tuple[float, ...] = (1.0, 8.0, 64.0)
 
+#: Default fine component of :class:`OneVsAllGPC`'s kernel: a second RBF of lengthscale
+#: :data:`DEFAULT_FINE_LENGTHSCALE` (standardised-feature units, whatever d and C) whose
+#: signal variance the marginal likelihood picks from :data:`DEFAULT_FINE_OUTPUTSCALES`
+#: (0: no fine component, the single RBF). Why: the CoM feature eta is a binary search's
+#: last position over a touched length, so an object's searches repeat a few exact values
+#: (to 1e-4) that interleave with other objects' (docs/method.md section 3, "Choice (the
+#: two-scale kernel)"). The broad RBF alone cannot follow values 0.001 apart, the fine one
+#: alone knows nothing between them; their sum does both. Chosen on the E3 training pool
+#: (the E2 test set was not used): 30 random 5-object groups of eta with 3 / 9 training
+#: samples per object, test accuracy (mean held-out log likelihood) with the broad RBF
+#: alone 0.637 (-1.08) / 0.745 (-0.81), with ``sg^2`` from (0, 1) 0.685 (-1.06) / 0.830
+#: (-0.75), from (0, 1, 8) 0.690 (-1.05) / 0.853 (-0.74) at 1.5x the cost, 1-NN 0.689 /
+#: 0.790; stiffness and the 21-D texture are unchanged (the evidence never picks the
+#: fine component there). The fine lengthscale matters little (0.0002-0.005 gave
+#: 0.847-0.858 with ``sg^2 = 8`` fixed).
+DEFAULT_FINE_LENGTHSCALE: float = 0.0005
+DEFAULT_FINE_OUTPUTSCALES: tuple[float, ...] = (0.0, 1.0)
+
 
 class NotFittedError(InvalidInputError, _SklearnNotFittedError):
     """A classifier was used before ``fit``: tactgp's :class:`InvalidInputError` and
@@ -179,10 +197,31 @@ def _per_class(value: Any, name: str, n_classes: int) -> torch.Tensor:
     return t
 
 
-def _positive_grid(values: Sequence[float], name: str) -> torch.Tensor:
-    t = torch.as_tensor(np.asarray(values, dtype=np.float64))
-    if t.ndim != 1 or t.numel() == 0 or not bool(torch.all(torch.isfinite(t) & (t > 0))):
-        raise ConfigError(f"{name} must be a non-empty list of positive numbers, got {values!r}")
+def _per_class_nonnegative(value: Any, n_classes: int) -> torch.Tensor:
+    """``fine_outputscale``: a float ``>= 0`` or one per class, as a `C` tensor."""
+    try:
+        t = torch.as_tensor(np.asarray(value, dtype=np.float64))
+    except (TypeError, ValueError):
+        t = torch.empty(0)
+    if t.ndim == 0:
+        t = t.expand(n_classes).clone()
+    if t.shape != (n_classes,) or not bool(torch.all(torch.isfinite(t) & (t >= 0))):
+        raise InvalidInputError(
+            f"fine_outputscale must be a number >= 0 or {n_classes} such numbers (one per "
+            f"class), got {value!r}")
+    return t
+
+
+def _positive_grid(values: Sequence[float], name: str, *, zero: bool = False) -> torch.Tensor:
+    """``values`` as a 1-d tensor, each finite and positive (or ``>= 0`` with ``zero``)."""
+    try:
+        t = torch.as_tensor(np.asarray(values, dtype=np.float64))
+    except (TypeError, ValueError):
+        t = torch.empty(0)
+    ok = (t >= 0) if zero else (t > 0)
+    if t.ndim != 1 or t.numel() == 0 or not bool(torch.all(torch.isfinite(t) & ok)):
+        kind = "non-negative" if zero else "positive"
+        raise ConfigError(f"{name} must be a non-empty list of {kind} numbers, got {values!r}")
     return t
 
 

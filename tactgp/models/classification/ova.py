@@ -16,6 +16,8 @@ from tactgp.errors import ConfigError
 from tactgp.models._kernels import squared_distances
 from tactgp.models.classification._base import (
     CLASSIFIER_MODES,
+    DEFAULT_FINE_LENGTHSCALE,
+    DEFAULT_FINE_OUTPUTSCALES,
     DEFAULT_LENGTHSCALE_FACTORS,
     DEFAULT_OUTPUTSCALES,
     PRIOR_MEANS,
@@ -24,6 +26,7 @@ from tactgp.models.classification._base import (
     _check_positive,
     _GPClassifier,
     _per_class,
+    _per_class_nonnegative,
     _positive_grid,
 )
 
@@ -31,8 +34,10 @@ from tactgp.models.classification._base import (
 class OneVsAllGPC(_GPClassifier):
     """One-vs-all GP classifier with a batched Laplace approximation.
 
-    For each class ``c`` a binary GP ``f_c`` with the RBF kernel
-    ``sf_c^2 exp(-|a - b|^2 / (2 l_c^2))`` on the standardised features and the logistic
+    For each class ``c`` a binary GP ``f_c`` with the two-scale RBF kernel
+    ``sf_c^2 exp(-|a - b|^2 / (2 l_c^2)) + sg_c^2 exp(-|a - b|^2 / (2 lg^2))`` on the
+    standardised features (``lg = fine_lengthscale``, small; ``sg_c^2 = 0`` is the usual
+    single RBF: docs/method.md section 3, "Choice (the two-scale kernel)") and the logistic
     likelihood ``p(t | f) = sigmoid(t f)``, ``t = +1`` for ``c`` and ``-1`` otherwise.
     The posterior mode is found by Newton's method (Rasmussen & Williams 2006, Alg. 3.1,
     with step halving whenever the objective would fall), for all classes and all
@@ -45,8 +50,9 @@ class OneVsAllGPC(_GPClassifier):
     Prior mean (``prior_mean``): ``"zero"`` (default) is the usual zero mean, whose
     outputs fall back to 1/2 per class far from the data, i.e. to uniform class
     probabilities. ``"class_share"`` gives ``f_c`` the constant prior mean
-    ``m_c = logit(p_c) sqrt(1 + pi sf_c^2 / 8)``, ``p_c`` class ``c``'s share of the
-    training samples, so that far from the data (latent mean ``m_c``, variance ``sf_c^2``)
+    ``m_c = logit(p_c) sqrt(1 + pi (sf_c^2 + sg_c^2) / 8)``, ``p_c`` class ``c``'s share of
+    the training samples, so that far from the data (latent mean ``m_c``, variance
+    ``sf_c^2 + sg_c^2``)
     ``pi_c = p_c`` and the class probabilities fall back to the training shares. Why offer
     it: the recognition loops correct the classifier's output by the training shares,
     ``p(z | o) ∝ p(o | z) / p_train(o)`` (docs/method.md section 4); that is Bayes' rule only if
@@ -63,17 +69,19 @@ class OneVsAllGPC(_GPClassifier):
     Hyperparameters:
 
     * ``"mle"`` (default): for each class independently (as scikit-learn's one-vs-rest
-      does), the grid point ``(l, sf^2)`` of largest Laplace approximate log marginal
-      likelihood ``log q(y | X)`` (R&W Eq. 3.32). The grid is
+      does), the grid point ``(l, sf^2, sg^2)`` of largest Laplace approximate log
+      marginal likelihood ``log q(y | X)`` (R&W Eq. 3.32). The grid is
       ``lengthscale_factors x sqrt(d) x C^(-1/d)`` (``class_spacing``; without it
-      ``lengthscale_factors x sqrt(d)``) by ``outputscales``, C the number of classes:
+      ``lengthscale_factors x sqrt(d)``) by ``outputscales`` by ``fine_outputscales``, C
+      the number of classes:
       the classes' spacing along a 1-D feature is far below the typical distance
       ``sqrt(d)`` (:data:`~tactgp.models.classification.DEFAULT_LENGTHSCALE_FACTORS`). A
       grid instead of gradient steps because one batched pass is cheaper than a few
       sequential ones at this size.
-    * ``"fixed"``: ``lengthscale`` and ``outputscale`` (a float, or one per class in the
-      order of ``classes_``). To warm-start a refit on a grown training set at a fraction
-      of the cost, pass the previous fit's ``lengthscale_`` and ``outputscale_``.
+    * ``"fixed"``: ``lengthscale``, ``outputscale`` and ``fine_outputscale`` (a float, or
+      one per class in the order of ``classes_``; ``fine_outputscale`` None is 0). To
+      warm-start a refit on a grown training set at a fraction of the cost, pass
+      :meth:`warm_start_params` of the previous fit to ``set_params``.
 
     The arguments are stored as given and checked by ``fit`` (a bad one raises
     :class:`~tactgp.errors.ConfigError` there), as scikit-learn's ``clone`` and
@@ -87,6 +95,11 @@ class OneVsAllGPC(_GPClassifier):
             ``l / sqrt(d)`` without ``class_spacing``).
         class_spacing: scale the lengthscale grid by ``C^(-1/d)`` as well (above).
         outputscales: grid of ``sf^2`` for ``"mle"``.
+        fine_lengthscale: ``lg``, the fine component's lengthscale (standardised-feature
+            units, not scaled by d or C).
+        fine_outputscales: grid of ``sg^2`` for ``"mle"`` (``>= 0``; ``(0,)``: the single
+            RBF).
+        fine_outputscale: ``sg^2`` for ``"fixed"`` (None: 0).
         max_newton_iter: cap on Newton iterations.
         tol: convergence threshold on the change of the Laplace objective.
         prior_mean: ``"class_share"`` or ``"zero"`` (above).
@@ -94,7 +107,8 @@ class OneVsAllGPC(_GPClassifier):
     Attributes (after ``fit``):
         classes_: `N` sorted labels, as given to ``fit``.
         n_features_in_: ``d``.
-        lengthscale_: `N` chosen lengthscales; outputscale_: `N` chosen ``sf^2``.
+        lengthscale_: `N` chosen lengthscales; outputscale_: `N` chosen ``sf^2``;
+        fine_outputscale_: `N` chosen ``sg^2``.
         log_marginal_likelihood_: `N` Laplace log marginal likelihoods.
         prior_mean_: `N` the latent prior means ``m_c``.
         feature_mean_, feature_std_: `d` standardisation of the features.
@@ -121,6 +135,9 @@ class OneVsAllGPC(_GPClassifier):
         tol: float = 1e-8,
         prior_mean: str = "zero",
         class_spacing: bool = True,
+        fine_lengthscale: float = DEFAULT_FINE_LENGTHSCALE,
+        fine_outputscales: Sequence[float] = DEFAULT_FINE_OUTPUTSCALES,
+        fine_outputscale: float | Sequence[float] | None = None,
     ) -> None:
         self.hyperparameters = hyperparameters
         self.lengthscale = lengthscale
@@ -131,6 +148,9 @@ class OneVsAllGPC(_GPClassifier):
         self.tol = tol
         self.prior_mean = prior_mean
         self.class_spacing = class_spacing
+        self.fine_lengthscale = fine_lengthscale
+        self.fine_outputscales = fine_outputscales
+        self.fine_outputscale = fine_outputscale
 
     def _check_params(self) -> tuple[int, float]:
         """Check the constructor's arguments; ``(max_newton_iter, tol)``."""
@@ -138,6 +158,7 @@ class OneVsAllGPC(_GPClassifier):
         _check_option(self.hyperparameters, "hyperparameters", CLASSIFIER_MODES)
         if not isinstance(self.class_spacing, bool):
             raise ConfigError(f"class_spacing must be true or false, got {self.class_spacing!r}")
+        _check_positive(self.fine_lengthscale, "fine_lengthscale")
         if self.hyperparameters == "fixed":
             missing = [k for k in ("lengthscale", "outputscale") if getattr(self, k) is None]
             if missing:
@@ -168,19 +189,24 @@ class OneVsAllGPC(_GPClassifier):
         if self.hyperparameters == "fixed":
             ls = _per_class(self.lengthscale, "lengthscale", C).unsqueeze(0)  # 1 x C
             sf2 = _per_class(self.outputscale, "outputscale", C).unsqueeze(0)
+            sg2 = (torch.zeros(1, C, dtype=torch.float64) if self.fine_outputscale is None
+                   else _per_class_nonnegative(self.fine_outputscale, C).unsqueeze(0))
         else:
             scale = math.sqrt(d) * (C ** (-1.0 / d) if self.class_spacing else 1.0)
-            ls_g, sf2_g = torch.meshgrid(
+            ls_g, sf2_g, sg2_g = torch.meshgrid(
                 _positive_grid(self.lengthscale_factors, "lengthscale_factors") * scale,
-                _positive_grid(self.outputscales, "outputscales"), indexing="ij"
+                _positive_grid(self.outputscales, "outputscales"),
+                _positive_grid(self.fine_outputscales, "fine_outputscales", zero=True),
+                indexing="ij",
             )
             ls = ls_g.reshape(-1, 1).expand(-1, C)  # G x C
             sf2 = sf2_g.reshape(-1, 1).expand(-1, C)
+            sg2 = sg2_g.reshape(-1, 1).expand(-1, C)
         D = squared_distances(Z, Z)
-        K = sf2[..., None, None] * torch.exp(-0.5 * D / ls[..., None, None] ** 2)
+        K = self._kernel(D, ls, sf2, sg2)
         if self.prior_mean == "class_share":
             share = ((t > 0).sum(-1).to(torch.float64) / t.shape[-1])  # C
-            m = torch.logit(share) * torch.sqrt(1 + math.pi * sf2 / 8)  # G x C (or 1 x C)
+            m = torch.logit(share) * torch.sqrt(1 + math.pi * (sf2 + sg2) / 8)  # G x C
         else:
             m = torch.zeros_like(sf2)
         state = self._laplace(K, t, m, max_iter, tol)
@@ -188,6 +214,7 @@ class OneVsAllGPC(_GPClassifier):
         cols = torch.arange(C)
         self.lengthscale_ = ls[best, cols].clone()
         self.outputscale_ = sf2[best, cols].clone()
+        self.fine_outputscale_ = sg2[best, cols].clone()
         self.log_marginal_likelihood_ = state["lml"][best, cols].clone()
         self.prior_mean_ = m[best, cols].clone()
         self._grad = state["grad"][best, cols]  # C x n
@@ -196,6 +223,25 @@ class OneVsAllGPC(_GPClassifier):
         self._Z = Z
         self.classes_ = classes
         return self
+
+    def _kernel(self, D: torch.Tensor, ls: torch.Tensor, sf2: torch.Tensor,
+                sg2: torch.Tensor) -> torch.Tensor:
+        """The two-scale kernel on squared distances ``D`` (`n x m`) for every grid point
+        and class (``ls``, ``sf2``, ``sg2``: `G x C`): `G x C x n x m`."""
+        K = sf2[..., None, None] * torch.exp(-0.5 * D / ls[..., None, None] ** 2)
+        if bool((sg2 > 0).any()):
+            fine = torch.exp(-0.5 * D / float(self.fine_lengthscale) ** 2)
+            K = K + sg2[..., None, None] * fine
+        return K
+
+    def warm_start_params(self) -> dict[str, Any]:
+        """The ``set_params`` arguments that refit with this fit's hyperparameters
+        (``hyperparameters="fixed"`` and the chosen values): the warm start of the
+        learning loops and of the calibration's held-out refits."""
+        self._check_fitted()
+        return {"hyperparameters": "fixed", "lengthscale": self.lengthscale_.tolist(),
+                "outputscale": self.outputscale_.tolist(),
+                "fine_outputscale": self.fine_outputscale_.tolist()}
 
     @staticmethod
     def _laplace(K: torch.Tensor, t: torch.Tensor, m: torch.Tensor, max_iter: int,
@@ -275,12 +321,12 @@ class OneVsAllGPC(_GPClassifier):
             `m x N` float64 tensor of the probabilities ``pi_c(x)``, each in (0, 1).
         """
         Zs = self._standardise(self._predict_data(X))
-        ls = self.lengthscale_[:, None, None]
-        sf2 = self.outputscale_[:, None, None]
-        Ks = sf2 * torch.exp(-0.5 * squared_distances(self._Z, Zs) / ls**2)  # C x n x m
+        Ks = self._kernel(squared_distances(self._Z, Zs), self.lengthscale_[None],
+                          self.outputscale_[None], self.fine_outputscale_[None])[0]  # C x n x m
         mean = self.prior_mean_[:, None] + (Ks * self._grad.unsqueeze(-1)).sum(-2)  # C x m
         v = torch.linalg.solve_triangular(self._L, self._sW.unsqueeze(-1) * Ks, upper=False)
-        var = (self.outputscale_[:, None] - (v * v).sum(-2)).clamp_min(0.0)
+        prior_var = self.outputscale_ + self.fine_outputscale_
+        var = (prior_var[:, None] - (v * v).sum(-2)).clamp_min(0.0)
         pi = torch.sigmoid(mean / torch.sqrt(1 + math.pi * var / 8))
         return pi.T
 
