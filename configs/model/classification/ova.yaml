@@ -14,4 +14,4 @@ class_spacing: true
 # It follows the CoM feature's exactly repeated values (docs/method.md section 3,
 # "Choice (the two-scale kernel)"); [0.0] is the single RBF of the runs before it.
 fine_lengthscale: 0.0005
-fine_outputscales: [0.0, 1.0]
+fine_outputscales: [0.0, 1.0, 8.0]

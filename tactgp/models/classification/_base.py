@@ -46,16 +46,20 @@ DEFAULT_OUTPUTSCALES: tuple[float, ...] = (1.0, 8.0, 64.0)
 #: last position over a touched length, so an object's searches repeat a few exact values
 #: (to 1e-4) that interleave with other objects' (docs/method.md section 3, "Choice (the
 #: two-scale kernel)"). The broad RBF alone cannot follow values 0.001 apart, the fine one
-#: alone knows nothing between them; their sum does both. Chosen on the E3 training pool
-#: (the E2 test set was not used): 30 random 5-object groups of eta with 3 / 9 training
-#: samples per object, test accuracy (mean held-out log likelihood) with the broad RBF
-#: alone 0.637 (-1.08) / 0.745 (-0.81), with ``sg^2`` from (0, 1) 0.685 (-1.06) / 0.830
-#: (-0.75), from (0, 1, 8) 0.690 (-1.05) / 0.853 (-0.74) at 1.5x the cost, 1-NN 0.689 /
-#: 0.790; stiffness and the 21-D texture are unchanged (the evidence never picks the
-#: fine component there). The fine lengthscale matters little (0.0002-0.005 gave
-#: 0.847-0.858 with ``sg^2 = 8`` fixed).
+#: alone knows nothing between them; their sum does both. Chosen on E3 training pools
+#: only (the E2 test set was not used): 30 random 5-object groups with 3 / 9 training
+#: samples per object, test accuracy (mean held-out log likelihood). On the pool of
+#: 2026-12-23 (docs/results/e3/pool), eta with the paper's gamma (E3's CoM feature):
+#: the broad RBF alone 0.604 (-1.19) / 0.728 (-0.94); with ``sg^2`` from (0, 1) 0.638
+#: (-1.16) / 0.761 (-0.89); from (0, 1, 8) 0.645 (-1.15) / 0.791 (-0.85); 1-NN 0.647 /
+#: 0.767. eta without gamma: 0.799 / 0.884, 0.834 / 0.914, 0.840 / 0.934; 1-NN 0.839 /
+#: 0.920. On the pool of 2026-12-14, eta: 0.637 / 0.745, 0.685 / 0.830, 0.690 / 0.853;
+#: 1-NN 0.689 / 0.790. (0, 1, 8) costs about 1.5x (0, 1) and 3x the single RBF on a
+#: 1-D feature. Stiffness and the 21-D texture are unchanged: the evidence never picks
+#: the fine component there. The fine lengthscale matters little (0.0002-0.005 gave
+#: 0.847-0.858 with ``sg^2 = 8`` fixed, old pool, eta, 9 samples).
 DEFAULT_FINE_LENGTHSCALE: float = 0.0005
-DEFAULT_FINE_OUTPUTSCALES: tuple[float, ...] = (0.0, 1.0)
+DEFAULT_FINE_OUTPUTSCALES: tuple[float, ...] = (0.0, 1.0, 8.0)
 
 
 class NotFittedError(InvalidInputError, _SklearnNotFittedError):
