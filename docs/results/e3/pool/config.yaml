@@ -1,12 +1,15 @@
 model:
   regression:
-    _target_: tactgp.models.ExactGPR
+    _target_: tactgp.models.IncrementalGPR
     _partial_: true
-    hyperparameters: mle
+    lengthscale: 0.05
+    outputscale: 0.026
+    noise: 9.0e-06
   classification:
     _target_: tactgp.models.OneVsAllGPC
     _partial_: true
     prior_mean: zero
+    class_spacing: true
 acquisition:
   probe:
     _target_: tactgp.acquisition.MaxPosteriorVariance
@@ -39,9 +42,15 @@ scene:
   allow_touching: false
 robot:
   sensor_noise: 0.02
+  profile: realistic
   seed: 1
   refine_max_yaw_deg: 15.0
   refine_max_shift: 0.015
+  touch_ends: true
+  relocalise: true
+  disturbance:
+    shift: 0.002
+    turn_deg: 2.0
 explore:
   probe_mode: geometric
   directions:
@@ -58,6 +67,12 @@ explore:
   - 2
   - 2
   tau: 0.0
+  stop: none
+  stop_threshold: 0.02
+  stop_classifier:
+    lengthscale: 0.05
+    z_lengthscale: 1.0
+    noise: 0.0001
   reference:
     lengthscale: 0.05
     outputscale: 0.026
@@ -76,7 +91,7 @@ learn:
   - stiffness
   - texture
   - com
-  budget: 30
+  budget: 45
   retune_every: 1
   texture_descriptor: extended
   com_gamma: 0.9
@@ -86,17 +101,19 @@ recognise:
   threshold: 0.9
   max_actions: 7
   prior_correction: true
+  calibration: tempering
   target: null
   n_unknown: 2
   target_threshold: 0.9
   non_target_threshold: 0.1
 run:
-  dir: runs/explore/2026-12-14_23-37-46
+  dir: runs/explore/2026-12-23_19-43-37
   name: explore
   rerun: true
 e2:
   out_dir: runs/e3_pool
   results_dir: docs/results/e3/pool
+  publish: auto
   objects: null
   actions:
   - press
@@ -104,8 +121,10 @@ e2:
   - lift
   repetitions: 30
   workers: 2
-  stage: table
+  stage: all
+  job: null
   placement:
+    mode: workspace
     centre:
     - 0.32
     - 0.5
@@ -113,12 +132,16 @@ e2:
     position_range: 0.02
     yaw_range: 0.17453292519943295
   localisation_error:
+    source: measured
+    table: null
     along_std: 0.002
     along_max: 0.004
     across_std: 0.0025
     across_max: 0.005
     yaw_std: 0.04363323129985824
     yaw_max: 0.08726646259971647
+  touch_ends: true
+  relocalise: true
   com:
     rule: force_difference
     gamma: 1.0
