@@ -25,7 +25,7 @@ from tactgp.experiments.e3 import (
     run_log,
     tables,
 )
-from tactgp.experiments.io import write_atomic
+from tactgp.experiments.io import shown, write_atomic
 from tactgp.experiments.pool import write_table_csv
 from tactgp.experiments.runner import is_done
 
@@ -330,6 +330,6 @@ def _write_report(settings: dict[str, Any], results: list[dict[str, Any]],
         "Figures: `fig11_accuracy.png` (all properties, mean +- standard error over runs, "
         "the paper's values as black-edged markers), `fig13_single_property.png`. "
         "Curves: `curves.csv`; per-run "
-        f"results: `{settings['out_dir']}/jobs/*/result.json`.", "",
+        f"results: `{shown(settings['out_dir'])}/jobs/*/result.json`.", "",
     ]
     write_atomic(out / "report.md", "\n".join(lines))
