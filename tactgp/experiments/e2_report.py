@@ -25,6 +25,7 @@ from tactgp.experiments.e2_record import (
 from tactgp.experiments.io import write_atomic, write_dict_csv
 from tactgp.perception.texture import EXTENDED_FEATURES, PAPER_FEATURES
 from tactgp.robot.objects import load_catalogue
+from tactgp.tasks.calibration import expected_calibration_error, reliability
 
 # --- the features table -----------------------------------------------------------------
 
@@ -134,6 +135,10 @@ def _write_csv(path: Path, t: Mapping[str, np.ndarray]) -> None:
 # --- the report -------------------------------------------------------------------------
 
 #: Property -> (features table key, title): what the report classifies.
+#: The recognition's stop (docs/method.md section 4: MAP belief above 0.9), against which
+#: the report counts the classifiers' confident predictions.
+STOP_THRESHOLD = 0.9
+
 PROPERTIES: dict[str, tuple[str, str]] = {
     "stiffness": ("stiffness", "stiffness S (press)"),
     "texture_paper": ("texture_paper", "texture, paper's 15 (slide)"),
@@ -146,10 +151,11 @@ PROPERTIES: dict[str, tuple[str, str]] = {
 def cross_validate(problems: Mapping[str, tuple[np.ndarray, np.ndarray]], folds: int,
                    seed: int, workers: int = 1,
                    lengthscale_factors: Sequence[float] | None = None,
-                   ) -> dict[str, tuple[np.ndarray, np.ndarray, list[int]]]:
+                   ) -> dict[str, tuple[np.ndarray, np.ndarray, list[int], np.ndarray]]:
     """Stratified k-fold GP classification of several feature sets: scikit-learn's
-    ``cross_val_predict`` of a :class:`~tactgp.models.OneVsAllGPC` ("mle" over its grid),
-    folds in parallel, and ``confusion_matrix`` of the out-of-fold predictions.
+    ``cross_val_predict`` of a :class:`~tactgp.models.OneVsAllGPC` ("mle" over its grid)
+    for the class probabilities, folds in parallel; the prediction is the most probable
+    class, and ``confusion_matrix`` counts the out-of-fold predictions.
 
     Args:
         problems: name -> (`n x d` features, `n` labels).
@@ -162,7 +168,8 @@ def cross_validate(problems: Mapping[str, tuple[np.ndarray, np.ndarray]], folds:
 
     Returns:
         name -> (per-fold accuracies, `C x C` confusion counts summed over the folds, rows
-        the true class, and the classes in order).
+        the true class, the classes in order, and the `n x C` out-of-fold class
+        probabilities, columns in that order).
     """
     from sklearn.metrics import confusion_matrix
     from sklearn.model_selection import StratifiedKFold, cross_val_predict
@@ -171,17 +178,37 @@ def cross_validate(problems: Mapping[str, tuple[np.ndarray, np.ndarray]], folds:
 
     kwargs = {} if lengthscale_factors is None else {
         "lengthscale_factors": tuple(float(v) for v in lengthscale_factors)}
-    out: dict[str, tuple[np.ndarray, np.ndarray, list[int]]] = {}
+    out: dict[str, tuple[np.ndarray, np.ndarray, list[int], np.ndarray]] = {}
     for name, (X, y) in problems.items():
         X = X.reshape(len(X), -1)
         splitter = StratifiedKFold(n_splits=folds, shuffle=True, random_state=seed)
-        pred = cross_val_predict(OneVsAllGPC(**kwargs), X, y, cv=splitter, n_jobs=workers)
+        # Every training fold holds every class (stratified, >= k samples per class), so
+        # the probability columns are the sorted classes in every fold.
+        proba = cross_val_predict(OneVsAllGPC(**kwargs), X, y, cv=splitter, n_jobs=workers,
+                                  method="predict_proba")
+        classes = sorted(set(int(v) for v in y))
+        pred = np.asarray(classes)[np.argmax(proba, axis=1)]
         # An int random_state makes split() repeat itself: these are cross_val_predict's folds.
         accs = np.array([float(np.mean(pred[test] == y[test]))
                          for _, test in splitter.split(X, y)])
-        classes = sorted(set(int(v) for v in y))
-        out[name] = (accs, confusion_matrix(y, pred, labels=classes), classes)
+        out[name] = (accs, confusion_matrix(y, pred, labels=classes), classes, proba)
     return out
+
+
+def calibration(proba: np.ndarray, classes: Sequence[int], y: np.ndarray
+                ) -> dict[str, Any]:
+    """How well out-of-fold class probabilities are calibrated: ``mean_confidence`` (the
+    largest probability, averaged), ``ece`` (10 equal bins), ``confident`` (predictions
+    above :data:`STOP_THRESHOLD`), ``confident_accuracy`` (the share of them right; NaN
+    for none) and ``bins`` (the reliability diagram's rows)."""
+    confidence = proba.max(axis=1)
+    correct = np.asarray(classes)[np.argmax(proba, axis=1)] == np.asarray(y)
+    stop = confidence > STOP_THRESHOLD
+    return {"mean_confidence": float(confidence.mean()),
+            "ece": expected_calibration_error(confidence, correct),
+            "confident": int(stop.sum()),
+            "confident_accuracy": float(correct[stop].mean()) if stop.any() else np.nan,
+            "bins": reliability(confidence, correct)}
 
 
 def nearest_neighbour_accuracy(X: np.ndarray, y: np.ndarray, folds: int, seed: int
@@ -238,7 +265,9 @@ def report(cfg: DictConfig, results: Path) -> dict[str, Any]:
         rows.append({"property": prop, "title": title, "samples": int(ok.sum()),
                      "classes": len(set(labels[ok].tolist())), "folds": k,
                      "accuracy_mean": np.nan, "accuracy_std": np.nan,
-                     "nn_accuracy": np.nan, "left_out": " ".join(dropped)})
+                     "nn_accuracy": np.nan, "mean_confidence": np.nan, "ece": np.nan,
+                     "confident": 0, "confident_accuracy": np.nan,
+                     "left_out": " ".join(dropped)})
         if rows[-1]["classes"] >= 2:
             problems[prop] = (X[ok], labels[ok])
     grid = e2.report.get("lengthscale_factors")
@@ -248,8 +277,11 @@ def report(cfg: DictConfig, results: Path) -> dict[str, Any]:
         prop = row["property"]
         if prop not in cv:
             continue
-        accs, conf, classes = cv[prop]
+        accs, conf, classes, proba = cv[prop]
         title = row["title"]
+        cal = calibration(proba, classes, problems[prop][1])
+        summary.setdefault("_reliability", {})[prop] = cal.pop("bins")
+        row.update(cal)
         names = [names_by_label[c] for c in classes]
         pairs = confused_pairs(conf, names, int(e2.report.top_pairs))
         summary[prop] = {"accuracy": accs, "confusion": conf, "names": names, "pairs": pairs}
@@ -262,7 +294,14 @@ def report(cfg: DictConfig, results: Path) -> dict[str, Any]:
                        ["object_a", "object_b", "confusions", "a_as_b", "b_as_a", "rate"])
     write_dict_csv(results / "accuracy.csv", rows,
                    ["property", "title", "samples", "classes", "folds", "accuracy_mean",
-                    "accuracy_std", "nn_accuracy", "left_out"])
+                    "accuracy_std", "nn_accuracy", "mean_confidence", "ece", "confident",
+                    "confident_accuracy", "left_out"])
+    reliability_rows = summary.pop("_reliability", {})
+    write_dict_csv(results / "reliability.csv",
+                   [{"property": prop, **b} for prop, bins in reliability_rows.items()
+                    for b in bins], ["property", "lo", "hi", "n", "confidence", "accuracy"])
+    if reliability_rows:
+        _plot_reliability(plt, reliability_rows, results / "reliability.png")
     _plot_distributions(plt, t, results / "feature_distributions.png")
     _write_report_md(results / "report.md", t, rows, summary, cfg)
     return {"rows": rows, "summary": summary}
@@ -284,6 +323,26 @@ def direction_check(t: Mapping[str, np.ndarray], near: float = 0.002
     }
     return [(r, int(np.sum((says_b == towards_b) & valid)), int(valid.sum()))
             for r, says_b in rules.items()]
+
+
+def _plot_reliability(plt, bins_by_prop: Mapping[str, list[dict[str, float]]],
+                      path: Path) -> None:
+    """Reliability diagram: per property, each confidence bin's accuracy against its mean
+    confidence (marker area ~ samples); the diagonal is perfect calibration."""
+    fig, ax = plt.subplots(figsize=(5.2, 5))
+    ax.plot([0, 1], [0, 1], color="0.6", lw=1, ls="--")
+    for prop, bins in bins_by_prop.items():
+        c = [b["confidence"] for b in bins]
+        a = [b["accuracy"] for b in bins]
+        ax.plot(c, a, marker="o", lw=1, label=PROPERTIES[prop][1])
+        ax.scatter(c, a, s=[4 + 0.5 * b["n"] for b in bins], alpha=0.3)
+    ax.axvline(STOP_THRESHOLD, color="0.8", lw=1)
+    ax.set(xlim=(0, 1), ylim=(0, 1), xlabel="confidence (largest class probability)",
+           ylabel="accuracy", title="E2: out-of-fold reliability of the GP classifiers")
+    ax.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 def _plot_confusion(plt, conf: np.ndarray, names: Sequence[str], title: str,
@@ -485,6 +544,23 @@ def _write_report_md(path: Path, t: Mapping[str, np.ndarray], rows: list[dict[st
     lines += ["", "1-NN: scikit-learn's nearest neighbour on the standardised features, same "
               "folds; a reference for how separable the features are, not the paper's "
               "classifier."]
+    lines += ["", "## Calibration of the classifiers", "",
+              "The out-of-fold class probabilities above: the largest one is the "
+              "classifier's confidence. Expected calibration error over 10 equal bins, and "
+              f"the predictions whose confidence exceeds {STOP_THRESHOLD} (the recognition's "
+              "stop) with the share of them right. These are single observations of one "
+              "property among 20 objects, before any tempering (the recognition loops "
+              "temper each property's likelihood: docs/method.md section 4). Reliability "
+              "diagram: `reliability.png`; its bins: `reliability.csv`.", "",
+              "| property | mean confidence | GP accuracy | ECE | above the stop | right "
+              "among them |", "|---|---|---|---|---|---|"]
+    for r in rows:
+        if not np.isfinite(r["ece"]):
+            continue
+        right = ("-" if not r["confident"] else f"{100 * r['confident_accuracy']:.1f} %")
+        lines.append(f"| {r['title']} | {r['mean_confidence']:.3f} | "
+                     f"{r['accuracy_mean']:.3f} | {r['ece']:.3f} | {r['confident']} | "
+                     f"{right} |")
     lines += ["", "Figures: `feature_distributions.png` (like the paper's Fig. 10), "
               "`confusion_<property>.png`.", ""]
     for prop, s in summary.items():

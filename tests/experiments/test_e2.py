@@ -234,19 +234,40 @@ def test_cross_validate_matches_a_hand_written_fold_loop() -> None:
     X = 0.8 * (y[:, None] == np.array([4, 7, 9])) + rng.normal(0, 0.5, (len(y), 3))
     grid = [0.35, 0.7]
     out = e2_report.cross_validate({"p": (X, y)}, 4, 11, workers=1, lengthscale_factors=grid)
-    accs, conf, classes = out["p"]
+    accs, conf, classes, proba = out["p"]
     expected_accs, expected_conf = [], np.zeros((3, 3), dtype=int)
+    expected_proba = np.zeros((len(y), 3))
     folds = StratifiedKFold(n_splits=4, shuffle=True, random_state=11).split(X, y)
     for train, test in folds:
-        pred = OneVsAllGPC(lengthscale_factors=tuple(grid)).fit(X[train], y[train]).predict(
-            X[test])
+        clf = OneVsAllGPC(lengthscale_factors=tuple(grid)).fit(X[train], y[train])
+        pred = clf.predict(X[test])
+        expected_proba[test] = clf.predict_proba(X[test])
         expected_accs.append(np.mean(pred == y[test]))
         for a, b in zip(y[test], pred):
             expected_conf[[4, 7, 9].index(a), [4, 7, 9].index(b)] += 1
     assert classes == [4, 7, 9]
     np.testing.assert_array_equal(accs, expected_accs)
     np.testing.assert_array_equal(conf, expected_conf)
+    np.testing.assert_allclose(proba, expected_proba, rtol=0, atol=1e-12)
     assert conf.sum() == len(y) and 0.3 < accs.mean() < 1.0  # errors to count, not chance
+
+
+def test_calibration_by_hand(tmp_path) -> None:
+    """Four predictions over classes (2, 5): confidences 0.95, 0.65, 0.92, 0.55; right,
+    right, wrong, right. Bins of 0.1: [0.9, 1) holds 0.95 and 0.92 (mean 0.935, accuracy
+    1/2), [0.6, 0.7) 0.65 (right), [0.5, 0.6) 0.55 (right): ECE = (2 * 0.435 + 0.35 +
+    0.45) / 4 = 0.4175."""
+    proba = np.array([[0.95, 0.05], [0.35, 0.65], [0.08, 0.92], [0.55, 0.45]])
+    y = np.array([2, 5, 2, 2])
+    cal = e2_report.calibration(proba, [2, 5], y)
+    assert cal["ece"] == pytest.approx(0.4175, abs=1e-12)
+    assert cal["confident"] == 2 and cal["confident_accuracy"] == pytest.approx(0.5)
+    assert cal["mean_confidence"] == pytest.approx(0.7675)
+    assert [b["n"] for b in cal["bins"]] == [1, 1, 2]
+    from tactgp.experiments import figures
+    e2_report._plot_reliability(figures.pyplot(), {"stiffness": cal["bins"]},
+                                tmp_path / "r.png")
+    assert (tmp_path / "r.png").stat().st_size > 1000
 
 
 def test_true_com_is_scored_by_the_objects_own_yaw() -> None:
