@@ -174,15 +174,15 @@ def section(name: str, results: Path = RESULTS) -> list[str]:
 
 #: Which simulated robot the stored results come from (until every experiment is re-run).
 ROBOT_NOTE = (
-    "**Which robot.** E1 and E2 were re-recorded on 2026-12-23 by `make reproduce` with "
-    "today's robot: B and C folded away while probing, every fingertip watched, the whole "
-    "hand colliding and swept by the geometric probe; E2 with the realistic profile, "
-    "placed over the workspace and given the localisation's measured errors; E1 on the "
-    "held-out seeds 200-229 (README, \"The simulated robot\"; each folder's README). "
-    "E3's pool, E3, E4 and E5 are still the robot of 2026-12-14 (MuJoCo 4.0.1; ideal "
-    "sensors, objects on a spot near the centre with small Gaussian errors, only finger "
-    "A's sensor watched while probing) and were computed from the E2 of that day; they "
-    "have not been re-run.")
+    "**Which robot.** Every experiment was re-run on 2026-12-23 with today's robot: B "
+    "and C folded away while probing, every fingertip watched, the whole hand colliding "
+    "and swept by the geometric probe (README, \"The simulated robot\"). E1 on the "
+    "held-out seeds 200-229; E2's test set and E3's pool with the realistic profile, "
+    "placed over the workspace and given the localisation's measured errors; E3, E4 and "
+    "E5 from that pool and test set, with the two-scale kernel of the classifier "
+    "(docs/method.md section 3); E4 and E5 localise every layout first. Each folder's "
+    "README or report says what it used; E1's touching variant (docs/results/e1/touching) "
+    "is still the robot of 2026-12-14.")
 
 
 def combine(notes: list[str], results: Path = RESULTS) -> Path:
