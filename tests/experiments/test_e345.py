@@ -54,11 +54,14 @@ def recordings(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="module")
 def tiny(recordings: Path, tmp_path_factory) -> list[str]:
-    """Overrides for tiny runs: 2 groups of 3 objects, short budgets, 1 worker."""
+    """Overrides for tiny runs: 2 groups of 3 objects, short budgets, 1 worker. Test
+    repetitions 0-3 and pool repetitions 4-9: in the pool of 2026-12-23 every object has
+    a repetition with all three actions valid in each range (in 0-1 rubber_bar_ribbed has
+    none)."""
     out = tmp_path_factory.mktemp("e345")
     return [
-        f"e3.test_set={recordings}", f"e3.pool={recordings}", "e3.test_reps=[0,2]",
-        "e3.pool_reps=[2,6]", "e3.require_same_settings=false", "e3.test_shards=null",
+        f"e3.test_set={recordings}", f"e3.pool={recordings}", "e3.test_reps=[0,4]",
+        "e3.pool_reps=[4,10]", "e3.require_same_settings=false", "e3.test_shards=null",
         "e3.pool_shards=null",
         "e3.groups=2", "e3.group_size=3", "e3.repetitions=1", "e3.budget=11",
         "e3.single_property_runs=1", "e3.single_property_budget=5", "e3.workers=1",
