@@ -270,6 +270,7 @@ def report(cfg: DictConfig, results: Path) -> dict[str, Any]:
                      "left_out": " ".join(dropped)})
         if rows[-1]["classes"] >= 2:
             problems[prop] = (X[ok], labels[ok])
+    reliability_rows: dict[str, list[dict[str, float]]] = {}
     grid = e2.report.get("lengthscale_factors")
     cv = cross_validate(problems, k, int(cfg.seed), int(e2.workers),
                         None if grid is None else list(grid)) if problems else {}
@@ -280,7 +281,7 @@ def report(cfg: DictConfig, results: Path) -> dict[str, Any]:
         accs, conf, classes, proba = cv[prop]
         title = row["title"]
         cal = calibration(proba, classes, problems[prop][1])
-        summary.setdefault("_reliability", {})[prop] = cal.pop("bins")
+        reliability_rows[prop] = cal.pop("bins")
         row.update(cal)
         names = [names_by_label[c] for c in classes]
         pairs = confused_pairs(conf, names, int(e2.report.top_pairs))
@@ -296,7 +297,6 @@ def report(cfg: DictConfig, results: Path) -> dict[str, Any]:
                    ["property", "title", "samples", "classes", "folds", "accuracy_mean",
                     "accuracy_std", "nn_accuracy", "mean_confidence", "ece", "confident",
                     "confident_accuracy", "left_out"])
-    reliability_rows = summary.pop("_reliability", {})
     write_dict_csv(results / "reliability.csv",
                    [{"property": prop, **b} for prop, bins in reliability_rows.items()
                     for b in bins], ["property", "lo", "hi", "n", "confidence", "accuracy"])

@@ -185,34 +185,22 @@ def _feature_scale(X: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     return X.mean(0), torch.where(std > 0, std, torch.ones_like(std))
 
 
-def _per_class(value: Any, name: str, n_classes: int) -> torch.Tensor:
-    """A positive float or a length-``n_classes`` sequence as a `C` tensor."""
+def _per_class(value: Any, name: str, n_classes: int, *, zero: bool = False
+               ) -> torch.Tensor:
+    """A positive float (``>= 0`` with ``zero``) or a length-``n_classes`` sequence of
+    them as a `C` tensor."""
+    kind = "number >= 0" if zero else "positive number"
     try:
         t = torch.as_tensor(np.asarray(value, dtype=np.float64))
     except (TypeError, ValueError):
-        raise InvalidInputError(f"{name} must be a positive number, got {value!r}") from None
+        raise InvalidInputError(f"{name} must be a {kind}, got {value!r}") from None
     if t.ndim == 0:
         t = t.expand(n_classes).clone()
-    if t.shape != (n_classes,) or not bool(torch.all(torch.isfinite(t) & (t > 0))):
+    ok = (t >= 0) if zero else (t > 0)
+    if t.shape != (n_classes,) or not bool(torch.all(torch.isfinite(t) & ok)):
         raise InvalidInputError(
-            f"{name} must be a positive number or {n_classes} positive numbers (one per "
-            f"class), got {value!r}"
+            f"{name} must be a {kind} or {n_classes} {kind}s (one per class), got {value!r}"
         )
-    return t
-
-
-def _per_class_nonnegative(value: Any, n_classes: int) -> torch.Tensor:
-    """``fine_outputscale``: a float ``>= 0`` or one per class, as a `C` tensor."""
-    try:
-        t = torch.as_tensor(np.asarray(value, dtype=np.float64))
-    except (TypeError, ValueError):
-        t = torch.empty(0)
-    if t.ndim == 0:
-        t = t.expand(n_classes).clone()
-    if t.shape != (n_classes,) or not bool(torch.all(torch.isfinite(t) & (t >= 0))):
-        raise InvalidInputError(
-            f"fine_outputscale must be a number >= 0 or {n_classes} such numbers (one per "
-            f"class), got {value!r}")
     return t
 
 

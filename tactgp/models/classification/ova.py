@@ -26,7 +26,6 @@ from tactgp.models.classification._base import (
     _check_positive,
     _GPClassifier,
     _per_class,
-    _per_class_nonnegative,
     _positive_grid,
 )
 
@@ -189,8 +188,9 @@ class OneVsAllGPC(_GPClassifier):
         if self.hyperparameters == "fixed":
             ls = _per_class(self.lengthscale, "lengthscale", C).unsqueeze(0)  # 1 x C
             sf2 = _per_class(self.outputscale, "outputscale", C).unsqueeze(0)
-            sg2 = (torch.zeros(1, C, dtype=torch.float64) if self.fine_outputscale is None
-                   else _per_class_nonnegative(self.fine_outputscale, C).unsqueeze(0))
+            sg2 = (torch.zeros(C, dtype=torch.float64) if self.fine_outputscale is None
+                   else _per_class(self.fine_outputscale, "fine_outputscale", C, zero=True)
+                   ).unsqueeze(0)
         else:
             scale = math.sqrt(d) * (C ** (-1.0 / d) if self.class_spacing else 1.0)
             ls_g, sf2_g, sg2_g = torch.meshgrid(
