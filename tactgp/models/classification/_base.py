@@ -189,7 +189,8 @@ def _per_class(value: Any, name: str, n_classes: int, *, zero: bool = False
                ) -> torch.Tensor:
     """A positive float (``>= 0`` with ``zero``) or a length-``n_classes`` sequence of
     them as a `C` tensor."""
-    kind = "number >= 0" if zero else "positive number"
+    kind, kinds = (("number >= 0", "numbers >= 0") if zero
+                   else ("positive number", "positive numbers"))
     try:
         t = torch.as_tensor(np.asarray(value, dtype=np.float64))
     except (TypeError, ValueError):
@@ -199,7 +200,7 @@ def _per_class(value: Any, name: str, n_classes: int, *, zero: bool = False
     ok = (t >= 0) if zero else (t > 0)
     if t.shape != (n_classes,) or not bool(torch.all(torch.isfinite(t) & ok)):
         raise InvalidInputError(
-            f"{name} must be a {kind} or {n_classes} {kind}s (one per class), got {value!r}"
+            f"{name} must be a {kind} or {n_classes} {kinds} (one per class), got {value!r}"
         )
     return t
 
