@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from tactgp.errors import ConfigError
+from tactgp.experiments.data_roles import data_note, e1_overlap, seed_span
 from tactgp.experiments.e1 import DIRECTIONS, STRATEGIES, job_name
 from tactgp.experiments.io import shown, write_atomic, write_dict_csv, write_json_atomic
 from tactgp.experiments.runner import is_done
@@ -350,6 +351,7 @@ def make_report(out: Path) -> dict:
           f"{settings.get('budget_x')} (X+/X-) and {settings.get('budget_y')} (Y-/Y+); "
           "geometric probe. Job time: mean "
           f"{np.mean(elapsed):.0f} s, sum {np.sum(elapsed) / 60:.0f} min.", "",
+          data_note(f"E1 scenario seeds {seed_span(seeds)}", e1_overlap(seeds)), "",
           "## Relative reduction of total variance, 1 - TV_A(n) / TV_B(n)", "",
           "Scenario-mean total variances; `final` at the last probe, `max` the largest over "
           "the probes after the initial grid (at n probes, initial grid included). "

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig
 
+from tactgp.experiments.data_roles import data_note, e2_overlap
 from tactgp.experiments.e2_record import (
     ACTIONS,
     EXTRA_TEXTURE_FEATURES,
@@ -440,6 +441,9 @@ def _write_report_md(path: Path, t: Mapping[str, np.ndarray], rows: list[dict[st
         f"{n_obj} objects x {reps} repetitions per action (seed {int(cfg.seed)}); generated "
         "by `python -m tactgp.experiments.e2` from `features.npz` only. Format and "
         "variation: README.md.",
+        "",
+        data_note(f"the E2 recording with seed {int(cfg.seed)}, its classifiers "
+                  f"cross-validated within it", e2_overlap(int(cfg.seed))),
         "",
         "## Recording",
         "",

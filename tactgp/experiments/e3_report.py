@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from tactgp.experiments.data_roles import replay_note
 from tactgp.experiments.e3 import (
     MODES,
     PAPER,
@@ -234,6 +235,20 @@ def _timing_lines(settings: dict[str, Any]) -> list[str]:
             "this 2-core machine)."]
 
 
+def _kernel_words(settings: dict[str, Any]) -> str:
+    """The classifier's kernel in words, from its config node."""
+    node = settings.get("classifier") or {}
+    scales = node.get("fine_outputscales")
+    if scales is None and node.get("fine_outputscale") is not None:
+        scales = [node["fine_outputscale"]]
+    scales = [float(v) for v in (scales or [0.0])]
+    if not any(scales):
+        return "RBF kernel on standardised features"
+    return ("two-scale kernel on standardised features: an RBF plus a fine RBF of "
+            f"lengthscale {node.get('fine_lengthscale')} whose outputscale is chosen per "
+            f"class by the evidence among {scales}; docs/method.md section 3")
+
+
 def _write_report(settings: dict[str, Any], results: list[dict[str, Any]],
                   summary: list[dict[str, Any]], gain: dict[str, Any], out: Path) -> None:
     test, pool = tables(settings)
@@ -257,7 +272,7 @@ def _write_report(settings: dict[str, Any], results: list[dict[str, Any]],
         f"{settings['epsilon']}; random = object and property uniform; uniform = round "
         "robin (each object slid, pressed, lifted in turn).",
         "",
-        "Classifier: one OneVsAllGPC per property (RBF kernel on standardised features). "
+        f"Classifier: one OneVsAllGPC per property ({_kernel_words(settings)}). "
         f"Refit policy: every sample refits its property's classifier; retune_every = "
         f"{settings['retune_every']}: "
         + ("the hyperparameters are re-estimated (Laplace marginal likelihood on the "
@@ -276,6 +291,8 @@ def _write_report(settings: dict[str, Any], results: list[dict[str, Any]],
         "Pool vs test-set settings: "
         + ("recorded alike (seed excepted)." if not diffs else "; ".join(diffs)), "",
         *_timing_lines(settings), "",
+        replay_note(settings["test_set"], settings["pool"], observations="test_set",
+                    groups_seed=settings["seed"]), "",
         "## Beside the paper", "",
         "| quantity | paper | tactgp (mean over runs) |", "|---|---|---|",
     ]

@@ -52,6 +52,7 @@ from omegaconf import DictConfig, OmegaConf
 from tactgp.config import compose_config
 from tactgp.errors import ConfigError
 from tactgp.experiments import e3
+from tactgp.experiments.data_roles import replay_note
 from tactgp.experiments.io import write_atomic
 from tactgp.experiments.layouts import localise_layout
 from tactgp.experiments.pool import (
@@ -443,6 +444,10 @@ def _write_report(settings: dict[str, Any], results: list[dict[str, Any]],
         "(the demo chain's), `paper` = p(o | z) used directly (the headline: docs/method.md, "
         "\"Which update, measured\").", "",
         timing_line(settings), "",
+        replay_note(s3["test_set"], s3["pool"], observations=settings["observations"],
+                    groups_seed=s3["seed"],
+                    layout_seeds=[layout_seed(settings, g) for g in range(int(s3["groups"]))]),
+        "",
         "## Beside the paper", "",
         "| selector | paper accuracy | tactgp accuracy (corrected / paper update) | "
         "mean steps (corrected / paper) | at 7 actions (corrected) |",

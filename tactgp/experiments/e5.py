@@ -51,6 +51,7 @@ from omegaconf import DictConfig
 
 from tactgp.errors import ConfigError
 from tactgp.experiments import e3, e4
+from tactgp.experiments.data_roles import replay_note
 from tactgp.experiments.io import write_atomic
 from tactgp.experiments.pool import PoolSampler, derive_seed, write_table_csv
 from tactgp.experiments.runner import Experiment, Plan
@@ -353,6 +354,11 @@ def _write_report(settings: dict[str, Any], results: list[dict[str, Any]],
         "object unlike anything learned (binary outputs near 1/2) is pushed towards the "
         "minority class, the target: compare the unknown objects' columns.", "",
         e4.timing_line(settings), "",
+        replay_note(s3["test_set"], s3["pool"], observations=settings["observations"],
+                    groups_seed=s3["seed"],
+                    layout_seeds=[e4.layout_seed(settings, g, t)
+                                  for g in range(int(s3["groups"]))
+                                  for t in range(int(settings["trials"]))]), "",
         "## Beside the paper", "",
         "| selector | update | finding the target (paper) | leaving non-targets (paper) | "
         "known non-targets | unknown objects | steps: target | steps: non-targets | "
