@@ -52,6 +52,11 @@ robot:
   # or slide whose finger met a neighbour is moved along the length away from it
   # (tactgp/tasks/chain.py, robot_sampler).
   relocalise: true
+  # Before learning and before recognising, touch across the gap of every two clusters
+  # one straight box could explain (collinear, facing ends at most 100 mm apart) at both
+  # centres and in the gap; if the object runs through it with one width, the two are
+  # joined into one object (tactgp/tasks/pieces.py: one bar localised as two boxes).
+  join_pieces: false
   # The simulation's check that the objects stay where the exploration found them (the
   # method's premise): a move beyond these during one action is recorded and counted in
   # the run's summary (tactgp/robot/robot.py, DisturbanceCheck). It reads the simulator's

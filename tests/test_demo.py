@@ -125,6 +125,7 @@ def _one_line_error(capsys, argv: list[str]) -> str:
      r"recognise.target 'glass_block' is not among the objects to learn"),
     (["recognise.task=search"], r"recognise.task must be one of"),
     (["learn.texture_descriptor=fft"], r"learn.texture_descriptor must be one of"),
+    (["robot.join_pieces=maybe"], r"robot.join_pieces must be true or false, got 'maybe'"),
     (["localisation.method=kmeans"],
      r"localisation.method must be 'tactile' or 'paper', got 'kmeans'"),
 ])

@@ -17,6 +17,9 @@ Choices where the method is silent (written here as docs/method.md asks):
 - An object whose one-shot start action fails on the robot (e.g. a box that merged two
   objects, too wide to grasp) is not learned; it is listed in ``learning.json`` with the
   error. Learning needs at least two learned objects.
+- With ``robot.join_pieces``, two clusters one straight object runs through (touched
+  across their gap, :mod:`tactgp.tasks.pieces`) become one object before learning and
+  before recognising; ``summary.json`` lists the joins (``joined_pieces``).
 - Each learned object is named after the true object its cluster matched (Hungarian on
   centres, :func:`~tactgp.tasks.explore.localise_exploration`) for scoring only.
 - In the re-arranged workspace a true object that localisation missed, or whose actions
@@ -68,6 +71,7 @@ from tactgp.tasks.from_config import (
     summary_table,
 )
 from tactgp.tasks.learn import LearnResult, learn_objects, resolve_properties
+from tactgp.tasks.pieces import join_pieces
 from tactgp.tasks.recognise import (
     ObservationModel,
     discriminate,
@@ -101,7 +105,8 @@ def check_chain_config(cfg: DictConfig, n_objects: int | None = None) -> None:
             objects: ``n_objects``, default ``scene.n_objects``), thresholds outside
             (0, 1) or misordered, max_actions < 1, an
             unknown task, descriptor or property, a target that is not one of the scene's
-            objects, or more unknown objects than the catalogue holds.
+            objects, more unknown objects than the catalogue holds, or a robot switch
+            (``touch_ends``, ``relocalise``, ``join_pieces``) that is not a boolean.
     """
     props = resolve_properties(list(cfg.learn.properties))
     n = int(cfg.scene.n_objects if n_objects is None else n_objects)
@@ -127,6 +132,10 @@ def check_chain_config(cfg: DictConfig, n_objects: int | None = None) -> None:
         raise ConfigError(f"learn.texture_descriptor must be one of {DESCRIPTORS}, "
                           f"got {cfg.learn.texture_descriptor!r}")
     check_calibration(rc.get("calibration", "none"))
+    for key in ("touch_ends", "relocalise", "join_pieces"):
+        v = cfg.robot.get(key, False)
+        if not isinstance(v, bool):
+            raise ConfigError(f"robot.{key} must be true or false, got {v!r}")
     if rc.task == "target_search":
         k = rc.n_unknown
         if isinstance(k, bool) or not isinstance(k, int) or not 0 <= k < n:
@@ -199,6 +208,7 @@ def run_chain(cfg: DictConfig, run_dir: Path, *, show_progress: bool = True) -> 
     props = resolve_properties(list(cfg.learn.properties))
     show = show_progress
     rrds: list[Path] = []
+    joins: dict[str, list[dict]] = {"learn": [], "recognise": []}
 
     def logger_for(name: str) -> RobotLogger | None:
         if not cfg.run.rerun:
@@ -215,10 +225,11 @@ def run_chain(cfg: DictConfig, run_dir: Path, *, show_progress: bool = True) -> 
                    f"({cfg.explore.probe_mode} probes)")
         _, report1 = explore_scene(cfg, robot1, scene1, catalogue, run_dir / "learn", log1,
                                    show_progress=show)
+        _log(show, summary_table(scene1, report1))
+        report1, joins["learn"] = _join_pieces(cfg, robot1, report1, show)
         estimates = estimates_from_report(report1)
         names1 = [o.get("true_object") or f"object {k}"
                   for k, o in enumerate(report1["objects"])]
-        _log(show, summary_table(scene1, report1))
         learning, learned_idx, failed, learned = _learn(cfg, robot1, estimates, names1, props,
                                                         log1, show, len(scene1.objects))
     finally:
@@ -239,8 +250,9 @@ def run_chain(cfg: DictConfig, run_dir: Path, *, show_progress: bool = True) -> 
                    "exploring and localising again")
         _, report2 = explore_scene(cfg, robot2, scene2, catalogue, run_dir / "recognise",
                                    log2, show_progress=show)
-        estimates2 = estimates_from_report(report2)
         _log(show, summary_table(scene2, report2))
+        report2, joins["recognise"] = _join_pieces(cfg, robot2, report2, show)
+        estimates2 = estimates_from_report(report2)
         rows = _recognise(cfg, robot2, estimates2, report2, scene2, learning, learned,
                           unknown, target, log2, show)
     finally:
@@ -258,9 +270,38 @@ def run_chain(cfg: DictConfig, run_dir: Path, *, show_progress: bool = True) -> 
         "task": result.task, "learned": learned,
         "failed_learning": {str(k): v for k, v in failed.items()},
         "accuracy": result.accuracy, "seconds": result.seconds,
-        "disturbances": result.disturbances,
+        "disturbances": result.disturbances, "joined_pieces": joins,
         "decisions": rows, "rrd": [str(p) for p in rrds]}, indent=1))
     return result
+
+
+def _join_pieces(cfg, robot, report: dict, show: bool) -> tuple[dict, list[dict]]:
+    """With ``robot.join_pieces``, touch the gaps of clusters one box explains and join
+    those one object runs through (:func:`tactgp.tasks.pieces.join_pieces`); the report
+    with each joined pair as one object (named, for scoring, after whichever of the two
+    a true object was matched to), and the joins."""
+    if not bool(cfg.robot.get("join_pieces", False)):
+        return report, []
+    estimates, joins = join_pieces(robot, estimates_from_report(report))
+    if not joins:
+        return report, []
+    objects = [dict(o) for o in report["objects"]]
+    records = []
+    for jn in joins:
+        kept, dropped = objects[jn.kept], objects[jn.dropped]
+        truth = kept.get("true_object") or dropped.get("true_object")
+        records.append({"kept": jn.kept, "dropped": jn.dropped,
+                        "estimate": jn.estimate.to_dict(),
+                        "widths_mm": [round(w * 1e3, 1) for w in jn.widths],
+                        "true_objects": [kept.get("true_object"), dropped.get("true_object")]})
+        _log(show, f"      clusters {jn.kept} and {jn.dropped}: one object runs through the "
+                   f"gap (touched widths {', '.join(f'{w * 1e3:.0f}' for w in jn.widths)} mm)"
+                   f"; joined as a {jn.estimate.size[0] * 1e3:.0f} mm box")
+        kept.update(jn.estimate.to_dict(), true_object=truth, within_tolerance=None,
+                    joined=True)
+    out = dict(report)
+    out["objects"] = [o for o, e in zip(objects, estimates) if e is not None]
+    return out, records
 
 
 def _learn(cfg, robot, estimates, names, props, logger, show, n_true):
