@@ -24,9 +24,10 @@ between the touched faces, the taller height. Any touch the robot refuses leaves
 pair alone. The joined box's length is then measured by the CoM search's end touch
 (``robot.touch_ends``), as for every object.
 
-Every threshold is set from the geometry, not tuned: the fingertip dome is 20 mm wide
+The thresholds are set from the geometry: the fingertip dome is 20 mm wide
 (:data:`tactgp.robot.gripper.DOME_RADIUS`), E1's layouts keep footprints 20 mm apart,
-the catalogue's longest object is 260 mm.
+the catalogue's longest object is 260 mm. The line check and the 4 mm tolerances were
+added after the false join of tuning seed 113 (6 mm and no line check before).
 """
 
 from __future__ import annotations
@@ -51,9 +52,13 @@ MAX_DH = 0.015
 #: The longest joined box (m): the catalogue's longest object (260 mm) plus the
 #: localisation's length errors.
 MAX_LENGTH = 0.32
-#: The largest spread of the three touched widths for one object (m): a dome 9.5 mm or
-#: less from a corner reads at least 6 mm wider than the faces.
-WIDTH_TOL = 0.006
+#: The largest spread of the three touched widths for one object (m): one object crossed
+#: three times on one line reads one width to about 1 mm; a dome 9.8 mm or less from a
+#: corner reads at least 4 mm wider than the faces.
+WIDTH_TOL = 0.004
+#: The largest distance of the gap's touched centre from the line through the two
+#: pieces' touched centres (m).
+LINE_TOL = 0.004
 
 
 @dataclass(frozen=True)
@@ -141,6 +146,12 @@ def touch_join(robot, a: ObjectEstimate, b: ObjectEstimate
         offsets.append(float(t.shift))
     if max(widths) - min(widths) > WIDTH_TOL:
         return None
+    # One straight object crossed by one line: the touched centres across it lie on a
+    # straight line too (offset proportional to the distance along, for an object at an
+    # angle to the line); two objects break it at the second one.
+    t = gap_mid / dist
+    if abs(offsets[1] - (offsets[0] + t * (offsets[2] - offsets[0]))) > LINE_TOL:
+        return None
     lo, hi = min(-ea, dist - eb), max(ea, dist + eb)
     across = float(np.mean(offsets))
     centre = ca[:2] + (lo + hi) / 2 * u + across * n
@@ -188,5 +199,5 @@ def join_pieces(robot, estimates: Sequence[ObjectEstimate]
             return out, joins
 
 
-__all__ = ["MAX_AXIS_DEG", "MAX_DH", "MAX_GAP", "MAX_LENGTH", "MIN_ELONGATION", "WIDTH_TOL",
-           "Join", "candidate", "join_pieces", "touch_join"]
+__all__ = ["LINE_TOL", "MAX_AXIS_DEG", "MAX_DH", "MAX_GAP", "MAX_LENGTH", "MIN_ELONGATION",
+           "WIDTH_TOL", "Join", "candidate", "join_pieces", "touch_join"]

@@ -131,3 +131,46 @@ def test_the_chain_reports_a_join_as_one_object_named_after_its_matched_piece(
                         "widths_mm": [40.0, 40.0, 41.0],
                         "true_objects": [None, "metal_bar"]}]
     assert len(report["objects"]) == 3 and "joined" not in report["objects"][1]
+
+
+class _Touches:
+    """A robot whose side touches read the given (width, shift across) in turn."""
+
+    def __init__(self, readings) -> None:
+        self.readings = list(readings)
+        self.centres = []
+
+    def touch_sides(self, est: ObjectEstimate):
+        from types import SimpleNamespace
+
+        width, shift = self.readings.pop(0)
+        self.centres.append(np.asarray(est.centre[:2], dtype=float))
+        size = np.array(est.size, dtype=float)
+        size[1] = width
+        return SimpleNamespace(estimate=ObjectEstimate(est.centre, size, est.yaw),
+                               shift=shift)
+
+
+@pytest.mark.parametrize(("readings", "joined"), [
+    ([(0.040, 0.0), (0.040, 0.0), (0.040, 0.0)], True),
+    # an object at an angle to the line: the centres drift linearly, still one object
+    ([(0.041, -0.006), (0.041, 0.0), (0.041, 0.006)], True),
+    # the line crosses one object twice and another once (tuning seed 113's kind)
+    ([(0.052, 0.0), (0.052, 0.020), (0.0555, 0.0)], False),
+    ([(0.040, 0.0), (0.040, 0.005), (0.040, 0.0)], False),
+    # widths 5 mm apart: a dome on two corners
+    ([(0.040, 0.0), (0.045, 0.0), (0.040, 0.0)], False),
+])
+def test_touch_join_needs_one_width_and_centres_on_one_line(readings, joined) -> None:
+    a, b = _box(0.2, 0.5, 0.10, 0.03, 0.0), _box(0.34, 0.5, 0.06, 0.015, 0.0)
+    robot = _Touches(readings)
+    res = pieces.touch_join(robot, a, b)
+    # touched at a's centre, in the gap's middle (ends at 0.25 and 0.31) and at b's centre
+    assert [c[0] for c in robot.centres] == pytest.approx([0.2, 0.28, 0.34])
+    assert (res is not None) is joined
+    if joined:
+        est, widths = res
+        assert est.size[0] == pytest.approx(0.37 - 0.15)
+        assert est.centre[0] == pytest.approx(0.26)
+        assert est.centre[1] == pytest.approx(0.5 + np.mean([r[1] for r in readings]))
+        assert widths == pytest.approx([r[0] for r in readings])
