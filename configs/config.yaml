@@ -56,7 +56,8 @@ robot:
   # one straight box could explain (collinear, facing ends at most 100 mm apart) at both
   # centres and in the gap; if the object runs through it with one width, the two are
   # joined into one object (tactgp/tasks/pieces.py: one bar localised as two boxes).
-  join_pieces: false
+  # On the demo's tuning seeds 110-129: 95 / 100 objects right with it, 93 without.
+  join_pieces: true
   # The simulation's check that the objects stay where the exploration found them (the
   # method's premise): a move beyond these during one action is recorded and counted in
   # the run's summary (tactgp/robot/robot.py, DisturbanceCheck). It reads the simulator's
