@@ -20,13 +20,6 @@ E2_TUNING_SEEDS = (1,)
 #: The demo's tuning seeds (its learning budget and the chain's action settings).
 DEMO_TUNING_SEEDS = range(100, 130)
 
-TUNING_DATA = (
-    "E1's scenario seeds 0-29 (the localisation's bandwidth and tolerances), E3's pool "
-    "(E2 recorded with seed 1: the classifier's lengthscale grid and two-scale kernel, "
-    "the recognition's update and tempering) and the demo's seeds 100-129 (its learning "
-    "budget and the chain's action settings)")
-
-
 def seed_span(seeds: Iterable[int]) -> str:
     """``0-29`` for a contiguous run of seeds, else the seeds listed."""
     s = sorted(int(x) for x in seeds)
@@ -37,6 +30,16 @@ def seed_span(seeds: Iterable[int]) -> str:
     return ", ".join(map(str, s))
 
 
+def _tuning_data() -> str:
+    """The tuning data in words, from the constants above."""
+    return (f"E1's scenario seeds {seed_span(E1_TUNING_SEEDS)} (the localisation's bandwidth "
+            f"and tolerances), E3's pool (E2 recorded with seed "
+            f"{seed_span(E2_TUNING_SEEDS)}: the classifier's lengthscale grid and two-scale "
+            "kernel, the recognition's update and tempering) and the demo's seeds "
+            f"{seed_span(DEMO_TUNING_SEEDS)} (its learning budget and the chain's action "
+            "settings)")
+
+
 def data_note(reported: str, overlap: Iterable[str] = ()) -> str:
     """One paragraph: the project's tuning data, this report's data, and whether they are
     disjoint. ``overlap`` names the tuning data this report uses (empty: none)."""
@@ -45,7 +48,7 @@ def data_note(reported: str, overlap: Iterable[str] = ()) -> str:
                "**the data it scores are tuning data** (" + "; ".join(overlap) + "), so it "
                "is not a held-out result.")
     return ("**Tuning and reported data.** Every setting chosen by looking at results was "
-            f"chosen on tuning data only: {TUNING_DATA}. This report: {reported}; "
+            f"chosen on tuning data only: {_tuning_data()}. This report: {reported}; "
             f"{verdict}")
 
 

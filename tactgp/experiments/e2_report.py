@@ -135,11 +135,11 @@ def _write_csv(path: Path, t: Mapping[str, np.ndarray]) -> None:
 
 # --- the report -------------------------------------------------------------------------
 
-#: Property -> (features table key, title): what the report classifies.
 #: The recognition's stop (docs/method.md section 4: MAP belief above 0.9), against which
 #: the report counts the classifiers' confident predictions.
 STOP_THRESHOLD = 0.9
 
+#: Property -> (features table key, title): what the report classifies.
 PROPERTIES: dict[str, tuple[str, str]] = {
     "stiffness": ("stiffness", "stiffness S (press)"),
     "texture_paper": ("texture_paper", "texture, paper's 15 (slide)"),

@@ -237,16 +237,28 @@ def _timing_lines(settings: dict[str, Any]) -> list[str]:
 
 def _kernel_words(settings: dict[str, Any]) -> str:
     """The classifier's kernel in words, from its config node."""
+    from tactgp.models.classification import (
+        DEFAULT_FINE_LENGTHSCALE,
+        DEFAULT_FINE_OUTPUTSCALES,
+    )
+
     node = settings.get("classifier") or {}
-    scales = node.get("fine_outputscales")
-    if scales is None and node.get("fine_outputscale") is not None:
-        scales = [node["fine_outputscale"]]
-    scales = [float(v) for v in (scales or [0.0])]
+    # "fixed" hyperparameters use fine_outputscale (None: 0), "mle" chooses from
+    # fine_outputscales; a key left out is the model's default.
+    if node.get("hyperparameters") == "fixed":
+        fixed = node.get("fine_outputscale")
+        scales = [0.0] if fixed is None else np.atleast_1d(fixed).tolist()
+    else:
+        scales = node.get("fine_outputscales") or DEFAULT_FINE_OUTPUTSCALES
+    scales = [float(v) for v in scales]
     if not any(scales):
         return "RBF kernel on standardised features"
+    lengthscale = node.get("fine_lengthscale") or DEFAULT_FINE_LENGTHSCALE
+    how = (f"fixed at {scales}" if node.get("hyperparameters") == "fixed" else
+           f"chosen per class by the evidence among {scales}")
     return ("two-scale kernel on standardised features: an RBF plus a fine RBF of "
-            f"lengthscale {node.get('fine_lengthscale')} whose outputscale is chosen per "
-            f"class by the evidence among {scales}; docs/method.md section 3")
+            f"lengthscale {lengthscale} whose outputscale is {how}; docs/method.md "
+            "section 3")
 
 
 def _write_report(settings: dict[str, Any], results: list[dict[str, Any]],

@@ -66,3 +66,20 @@ def test_a_recording_without_config_says_its_seed_is_unknown(tmp_path) -> None:
     assert dr.recorded_seed(tmp_path / "bare") is None
     note = dr.replay_note(tmp_path / "bare", pool, observations="test_set")
     assert "(E2 recorded with seed unknown (no config.yaml))" in note
+
+
+def test_e3_names_the_classifiers_kernel_from_its_config() -> None:
+    from tactgp.experiments.e3_report import _kernel_words
+
+    two = ("two-scale kernel on standardised features: an RBF plus a fine RBF of "
+           "lengthscale 0.0005 whose outputscale is chosen per class by the evidence among "
+           "[0.0, 1.0, 8.0]; docs/method.md section 3")
+    assert _kernel_words({"classifier": {"fine_lengthscale": 0.0005,
+                                         "fine_outputscales": [0.0, 1.0, 8.0]}}) == two
+    assert _kernel_words({"classifier": {}}) == two     # the model's defaults
+    assert _kernel_words({"classifier": {"fine_outputscales": [0.0]}}) == \
+        "RBF kernel on standardised features"
+    assert _kernel_words({"classifier": {"hyperparameters": "fixed"}}) == \
+        "RBF kernel on standardised features"
+    assert "whose outputscale is fixed at [2.0]" in _kernel_words(
+        {"classifier": {"hyperparameters": "fixed", "fine_outputscale": 2.0}})
