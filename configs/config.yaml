@@ -122,7 +122,7 @@ learn:
 # Recognition in a re-arranged workspace (Algorithms 3 and 4, docs/method.md section 4).
 recognise:
   task: discriminate    # discriminate | target_search
-  layout_seed: 1000     # the re-arranged layout of the same objects
+  layout_seed: null     # the re-arranged layout of the same objects; null: 1000 + seed
   threshold: 0.9        # discrimination: stop at MAP > threshold ...
   max_actions: 7        # ... or after this many actions (also target search's limit)
   prior_correction: true  # p(z|o) ~ p(o|z) / p_train(o); false: the paper's p(o|z)

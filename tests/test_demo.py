@@ -126,6 +126,8 @@ def _one_line_error(capsys, argv: list[str]) -> str:
     (["recognise.task=search"], r"recognise.task must be one of"),
     (["learn.texture_descriptor=fft"], r"learn.texture_descriptor must be one of"),
     (["robot.join_pieces=maybe"], r"robot.join_pieces must be true or false, got 'maybe'"),
+    (["recognise.layout_seed=-3"],
+     r"recognise.layout_seed must be a non-negative integer or null .*got -3"),
     (["localisation.method=kmeans"],
      r"localisation.method must be 'tactile' or 'paper', got 'kmeans'"),
 ])

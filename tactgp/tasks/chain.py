@@ -104,7 +104,8 @@ def check_chain_config(cfg: DictConfig, n_objects: int | None = None) -> None:
         ConfigError: a budget below the one-shot start (K properties x the scene's
             objects: ``n_objects``, default ``scene.n_objects``), thresholds outside
             (0, 1) or misordered, max_actions < 1, an
-            unknown task, descriptor or property, a target that is not one of the scene's
+            unknown task, descriptor or property, a layout seed that is neither a
+            non-negative integer nor null, a target that is not one of the scene's
             objects, more unknown objects than the catalogue holds, or a robot switch
             (``touch_ends``, ``relocalise``, ``join_pieces``) that is not a boolean.
     """
@@ -132,6 +133,7 @@ def check_chain_config(cfg: DictConfig, n_objects: int | None = None) -> None:
         raise ConfigError(f"learn.texture_descriptor must be one of {DESCRIPTORS}, "
                           f"got {cfg.learn.texture_descriptor!r}")
     check_calibration(rc.get("calibration", "none"))
+    layout_seed(cfg)
     for key in ("touch_ends", "relocalise", "join_pieces"):
         v = cfg.robot.get(key, False)
         if not isinstance(v, bool):
@@ -246,7 +248,7 @@ def run_chain(cfg: DictConfig, run_dir: Path, *, show_progress: bool = True) -> 
     log2 = logger_for("recognise")
     try:
         robot2 = make_robot(cfg, scene2, catalogue, workspace, log2, seed_offset=1)
-        _log(show, f"[3/4] re-arranged workspace (layout seed {cfg.recognise.layout_seed}): "
+        _log(show, f"[3/4] re-arranged workspace (layout seed {layout_seed(cfg)}): "
                    "exploring and localising again")
         _, report2 = explore_scene(cfg, robot2, scene2, catalogue, run_dir / "recognise",
                                    log2, show_progress=show)
@@ -267,7 +269,7 @@ def run_chain(cfg: DictConfig, run_dir: Path, *, show_progress: bool = True) -> 
                                        "recognise": robot2.disturbance_summary()})
     _write_decisions(run_dir / "decisions.csv", rows)
     (run_dir / "summary.json").write_text(json.dumps({
-        "task": result.task, "learned": learned,
+        "task": result.task, "learned": learned, "layout_seed": layout_seed(cfg),
         "failed_learning": {str(k): v for k, v in failed.items()},
         "accuracy": result.accuracy, "seconds": result.seconds,
         "disturbances": result.disturbances, "joined_pieces": joins,
@@ -365,6 +367,26 @@ def _learning_record(result: LearnResult, learned, learned_idx, failed) -> dict:
     }
 
 
+LAYOUT_SEED_OFFSET = 1000
+
+
+def layout_seed(cfg: DictConfig) -> int:
+    """The re-arranged layout's seed: ``recognise.layout_seed``, or when it is null
+    ``LAYOUT_SEED_OFFSET + seed``, so every run seed re-arranges its objects its own way
+    (a fixed default gave every seed the same second-layout poses).
+
+    Raises:
+        ConfigError: a layout seed that is not a non-negative integer or null.
+    """
+    v = cfg.recognise.get("layout_seed", None)
+    if v is None:
+        return LAYOUT_SEED_OFFSET + int(cfg.seed)
+    if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+        raise ConfigError(f"recognise.layout_seed must be a non-negative integer or null "
+                          f"(null: {LAYOUT_SEED_OFFSET} + seed), got {v!r}")
+    return v
+
+
 def _rearranged(cfg, scene1: Scene, catalogue, workspace, keep: str | None
                 ) -> tuple[Scene, list[str]]:
     """The second layout: the first layout's objects at new poses; for target search,
@@ -373,14 +395,14 @@ def _rearranged(cfg, scene1: Scene, catalogue, workspace, keep: str | None
     unknown: list[str] = []
     rc = cfg.recognise
     if rc.task == "target_search" and rc.n_unknown:
-        rng = np.random.default_rng(int(rc.layout_seed))
+        rng = np.random.default_rng(layout_seed(cfg))
         replaceable = [n for n in names if n != keep]
         out = set(rng.choice(replaceable, size=int(rc.n_unknown), replace=False).tolist())
         pool = [n for n in catalogue if n not in names]
         unknown = rng.choice(pool, size=len(out), replace=False).tolist()
         names = [n for n in names if n not in out] + unknown
     min_gap = 0.0 if cfg.scene.allow_touching else float(cfg.scene.min_gap)
-    scene = generate_scene(catalogue, len(names), int(rc.layout_seed), workspace,
+    scene = generate_scene(catalogue, len(names), layout_seed(cfg), workspace,
                            min_gap=min_gap, names=names,
                            allow_touching=bool(cfg.scene.allow_touching))
     return scene, unknown
