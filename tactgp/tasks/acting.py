@@ -2,11 +2,11 @@
 
 :func:`robot_sampler` is the learning's ``sample(object, property)`` on the robot: a
 press, a slide or a CoM search at the object's estimated pose, each re-centring by touch
-first. :func:`act_or_relocalise` is what follows an action that fails: a grasp moved
-clear of a neighbour a finger met, or a side touch that re-localises the object and one
-more try (issue 13's active re-localisation). The chain (:mod:`tactgp.tasks.chain`) acts
-through them on each of its objects, and E2 (:mod:`tactgp.experiments.e2_record`) on its
-one.
+first. :func:`act_or_relocalise` is what follows an action that fails: a closer descent
+or a grasp moved clear of a neighbour a finger met, or a side touch that re-localises the
+object and one more try (issue 13's active re-localisation). The chain
+(:mod:`tactgp.tasks.chain`) acts through them on each of its objects, and E2
+(:mod:`tactgp.experiments.e2_record`) on its one.
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ from tactgp.errors import (
     PhysicsDivergenceError,
     RobotError,
 )
+from tactgp.robot.actions.options import LiftOptions, PressOptions, SlideOptions
 from tactgp.robot.refine import RefineOptions
 from tactgp.robot.robot import TactileRobot
 from tactgp.robot.signals import ObjectEstimate
@@ -49,6 +50,14 @@ GRASP_END_MARGIN = 0.045
 #: A finger stopped within this of another object's box (m) is taken to have met that
 #: object: the 10 mm dome plus half the 18 mm finger, rounded up (set, not tuned).
 NEIGHBOUR_REACH = 0.025
+#: The descent's clearance (m) when a finger met a neighbour on the way down with the
+#: default 10 mm (:attr:`GraspOptions.approach_clearance`). Beside the face a descending
+#: finger takes its clearance plus the dome's 20 mm diameter, so at 10 mm it needs a 30 mm
+#: gap and the scene's 20-30 mm gaps block it; at 4 mm it needs 24 mm. 4 mm exceeds the
+#: centre error across the width of 95 % of the boxes the localisation got right (demo
+#: tuning seeds 110-129: 90th percentile 2.0 mm, 95th 3.0 mm); a finger that lands on the
+#: object's top instead stops there (a guarded descent) and the action fails as before.
+CLOSE_CLEARANCE = 0.004
 
 #: An action on one object: ``act(estimate, property)`` -> (features, the refined
 #: estimate, a dict or an :class:`ObjectEstimate`, or None).
@@ -110,20 +119,26 @@ def _act_shifted(act: Act, estimates: Sequence[ObjectEstimate], i: int, prop: st
 
 def act_or_relocalise(robot: TactileRobot, estimates: list[ObjectEstimate], i: int,
                       prop: str, act: Act, relocalise: bool = True,
+                      close_act: Act | None = None, close: set[int] | None = None,
                       ) -> tuple[np.ndarray, object]:
     """``act(estimates[i], prop)``, and what the chain does when it fails on the robot.
 
-    ``act(estimate, property)`` returns (features, the refined estimate or None). With
-    ``relocalise`` (see :func:`robot_sampler`): a descent a finger stopped next to
-    another object's box is retried with the grasp moved along the length; otherwise a
-    side touch re-localises the object (``estimates[i]`` is replaced by the touched
-    estimate) and the action is tried once more, unless the touched faces lie in another
-    object's box (a piece: dropped). E2 acts on one object this way
+    ``act(estimate, property)`` returns (features, the refined estimate or None);
+    ``close_act`` is the same action descending :data:`CLOSE_CLEARANCE` off the faces.
+    With ``relocalise`` (see :func:`robot_sampler`): a descent a finger stopped next to
+    another object's box is retried with ``close_act`` (when given) and then with the
+    grasp moved along the length (press and slide); otherwise a side touch re-localises
+    the object (``estimates[i]`` is replaced by the touched estimate) and the action is
+    tried once more, unless the touched faces lie in another object's box (a piece:
+    dropped). An object the close descent served is added to ``close``, and its later
+    actions descend close at once. E2 acts on one object this way
     (:mod:`tactgp.experiments.e2_record`), the chain on each of its objects.
 
     Raises:
         ActionFailedError: the action (and its retries) failed on the robot.
     """
+    if close_act is not None and close is not None and i in close:
+        act = close_act
     try:
         return act(estimates[i], prop)
     except PhysicsDivergenceError as exc:
@@ -132,11 +147,31 @@ def act_or_relocalise(robot: TactileRobot, estimates: list[ObjectEstimate], i: i
         if not relocalise:
             raise ActionFailedError(f"{prop} on object {i}: {exc}") from exc
         first = exc
-    if (isinstance(first, ApproachBlockedError) and prop != "com"
+    if (isinstance(first, ApproachBlockedError)
             and _other_box(estimates[i].centre, estimates, i) is None):
         other = _other_box(first.point, estimates, i, NEIGHBOUR_REACH)
-        if other is not None:
-            return _act_shifted(act, estimates, i, prop, first, other)
+        if other is not None and close_act is not None and act is not close_act:
+            try:
+                out = close_act(estimates[i], prop)
+            except PhysicsDivergenceError as exc:
+                raise ActionFailedError(f"{prop} on object {i}, descending "
+                                        f"{CLOSE_CLEARANCE * 1e3:.0f} mm off the faces clear "
+                                        f"of object {other}: {exc}") from exc
+            except ApproachBlockedError as exc:
+                first, act = exc, close_act
+            except RobotError as exc:
+                raise ActionFailedError(f"{prop} on object {i}, descending "
+                                        f"{CLOSE_CLEARANCE * 1e3:.0f} mm off the faces clear "
+                                        f"of object {other}: {exc}") from exc
+            else:
+                if close is not None:
+                    close.add(i)
+                return out
+        if other is not None and prop != "com":
+            out = _act_shifted(act, estimates, i, prop, first, other)
+            if act is close_act and close is not None:
+                close.add(i)
+            return out
     try:
         est = robot.touch_sides(estimates[i]).estimate
     except RobotError as exc:
@@ -183,10 +218,12 @@ def robot_sampler(
     A touches both long faces from outside) and tried once more on the touched width and
     centre. If the faces touched lie inside another object's estimate, the object is
     taken for a piece of that one (one object localised as two clusters) and dropped.
-    A press or slide whose descent a finger stopped next to another localised object
-    (within :data:`NEIGHBOUR_REACH` of its box: the finger met the neighbour) is tried
-    instead with the grasp moved along the length away from it, by each of
-    :data:`NEIGHBOUR_SHIFTS` that leaves the fingers on the object.
+    An action whose descent a finger stopped next to another localised object (within
+    :data:`NEIGHBOUR_REACH` of its box: the finger met the neighbour) is tried again
+    descending :data:`CLOSE_CLEARANCE` off the faces (and the object's later actions
+    descend so at once); a press or slide still stopped so is tried with the grasp moved
+    along the length away from the neighbour, by each of :data:`NEIGHBOUR_SHIFTS` that
+    leaves the fingers on the object.
 
     Raises:
         ActionFailedError: the action failed on the robot (the loops then stop sampling
@@ -197,23 +234,43 @@ def robot_sampler(
         raise ConfigError(f"texture_descriptor must be one of {DESCRIPTORS}, "
                           f"got {texture_descriptor!r}")
 
-    def act(est: ObjectEstimate, prop: str) -> tuple[np.ndarray, object]:
+    close: set[int] = set()   # objects whose actions descend CLOSE_CLEARANCE off the faces
+
+    def act_at(est: ObjectEstimate, prop: str, clearance: float | None
+               ) -> tuple[np.ndarray, object]:
+        """The action, descending ``clearance`` off the faces (None: the defaults)."""
+        kw = {} if clearance is None else {"approach_clearance": clearance}
+        ref = refine
+        if clearance is not None and refine is not False:
+            ref = replace(refine if isinstance(refine, RefineOptions) else RefineOptions(),
+                          approach_clearance=clearance)
         if prop == "stiffness":
-            m = measure_stiffness(robot, est, refine=refine)
+            m = measure_stiffness(robot, est, PressOptions(**kw) if kw else None,
+                                  refine=ref)
             return np.array([m.stiffness]), m.signals.events.get("refined_estimate")
         if prop == "texture":
-            t = measure_texture(robot, est, descriptor=texture_descriptor, refine=refine)
+            t = measure_texture(robot, est, descriptor=texture_descriptor,
+                                options=SlideOptions(**kw) if kw else None, refine=ref)
             x = t.paper if texture_descriptor == "paper" else t.extended
             return x, t.signals.events.get("refined_estimate")
-        c = measure_com(robot, est, gamma=com_gamma, refine=refine, touch_ends=touch_ends)
+        c = measure_com(robot, est, gamma=com_gamma,
+                        options=LiftOptions(**kw) if kw else None, refine=ref,
+                        touch_ends=touch_ends)
         return np.array([c.eta]), c.frame
+
+    def act(est: ObjectEstimate, prop: str) -> tuple[np.ndarray, object]:
+        return act_at(est, prop, None)
+
+    def close_act(est: ObjectEstimate, prop: str) -> tuple[np.ndarray, object]:
+        return act_at(est, prop, CLOSE_CLEARANCE)
 
     def sample(i: int, prop: str) -> np.ndarray:
         start = time.perf_counter()
         if prop not in DEFAULT_PROPERTY_NAMES:
             raise ConfigError(f"unknown property {prop!r}; properties are "
                               f"{DEFAULT_PROPERTY_NAMES}")
-        x, refined = act_or_relocalise(robot, estimates, i, prop, act, relocalise)
+        x, refined = act_or_relocalise(robot, estimates, i, prop, act, relocalise,
+                                       close_act=close_act, close=close)
         if refined is not None:
             estimates[i] = _as_estimate(refined)
         x = np.asarray(x, dtype=np.float64)
@@ -224,5 +281,5 @@ def robot_sampler(
     return sample
 
 
-__all__ = ["DESCRIPTORS", "GRASP_END_MARGIN", "NEIGHBOUR_REACH", "NEIGHBOUR_SHIFTS", "Act",
-           "act_or_relocalise", "estimates_from_report", "robot_sampler"]
+__all__ = ["CLOSE_CLEARANCE", "DESCRIPTORS", "GRASP_END_MARGIN", "NEIGHBOUR_REACH",
+           "NEIGHBOUR_SHIFTS", "Act", "act_or_relocalise", "estimates_from_report", "robot_sampler"]

@@ -12,6 +12,7 @@ from tactgp.errors import ActionFailedError
 from tactgp.robot.robot import TactileRobot
 from tactgp.robot.scene import PlacedObject, Scene
 from tactgp.robot.signals import ObjectEstimate
+from tactgp.tasks import acting
 from tactgp.tasks.acting import robot_sampler
 
 NAME = "foam_ribbed"   # 70 mm wide
@@ -65,4 +66,30 @@ def test_a_press_next_to_a_neighbour_moves_along_the_length():
     alone = TactileRobot(Scene([bar]), seed=0)
     reference = robot_sampler(alone, [alone.true_estimate("wood_bar_weighted")])(0, "stiffness")
     assert s[0] == pytest.approx(reference[0], rel=0.01)
+    assert robot.disturbances == []
+
+
+def test_a_neighbour_along_the_whole_face_is_cleared_by_a_closer_descent(monkeypatch):
+    # rubber_bar_ribbed parallel to the bar, 26 mm from its +y face along its whole length:
+    # descending 10 mm off the faces, finger B or C meets it (the dome's 20 mm plus 10 mm
+    # need 30 mm) wherever along the length the grasp goes; 4 mm off (24 mm) it does not.
+    bar = PlacedObject("wood_bar_weighted", (0.32, 0.5), 0.0)
+    scene = Scene([bar, PlacedObject("rubber_bar_ribbed", (0.32, 0.566), 0.0)])
+    estimates = lambda r: [r.true_estimate("wood_bar_weighted"),  # noqa: E731
+                           r.true_estimate("rubber_bar_ribbed")]
+    blocked = TactileRobot(scene, seed=0)
+    with pytest.raises(ActionFailedError, match=r"finger [BC] met something"):
+        robot_sampler(blocked, estimates(blocked))(0, "stiffness")
+    with monkeypatch.context() as m:   # no closer descent: the other retries fail
+        m.setattr(acting, "CLOSE_CLEARANCE", 0.010)
+        blocked = TactileRobot(scene, seed=0)
+        with pytest.raises(ActionFailedError, match=r"met something"):
+            robot_sampler(blocked, estimates(blocked), relocalise=True)(0, "stiffness")
+    robot = TactileRobot(scene, seed=0)
+    sample = robot_sampler(robot, estimates(robot), relocalise=True)
+    s, t = sample(0, "stiffness"), sample(0, "texture")
+    alone = TactileRobot(Scene([bar]), seed=0)
+    ref = robot_sampler(alone, [alone.true_estimate("wood_bar_weighted")])
+    assert s[0] == pytest.approx(ref(0, "stiffness")[0], rel=0.01)
+    assert t[:3] == pytest.approx(ref(0, "texture")[:3], rel=0.1)
     assert robot.disturbances == []
