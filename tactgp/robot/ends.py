@@ -201,3 +201,108 @@ def touch_sides(world: World, sensor: SensorModel, estimate: ObjectEstimate,
                          size=new_size, yaw=float(estimate.yaw), points=estimate.points)
     return EndTouch(estimate=new, ends=faces, shift=float(mid),
                     length_change=float(width - size[1]), probes=probes)
+
+
+@dataclass(frozen=True)
+class AroundTouchOptions:
+    """Settings of :func:`touch_around`.
+
+    Attributes:
+        directions: how many probes, evenly spaced in bearing around the estimated
+            centre. 12 (30 degrees apart) put at least two on every face of a 120 x 50 mm
+            block, the catalogue's smallest footprint.
+        clearance: how far beyond the estimate's half-diagonal the first start lies (m).
+        min_radius: the least distance of a start from the centre (m): a fragment's box
+            is small, and the object it belongs to reaches beyond it.
+        further: how much further out a start is tried, in turn, when one intersects
+            something (m): the object or a neighbour reaches past it.
+        overshoot: how far past the estimated centre a probe goes at most (m).
+        height_fraction: the probes' height above the table, as a fraction of the
+            estimated height.
+        probe: the probes' speeds and thresholds.
+    """
+
+    directions: int = 12
+    clearance: float = 0.03
+    min_radius: float = 0.10
+    further: tuple[float, ...] = (0.05, 0.10)
+    overshoot: float = 0.03
+    height_fraction: float = 0.5
+    probe: ProbeConfig = field(default_factory=ProbeConfig)
+
+    def __post_init__(self) -> None:
+        if isinstance(self.directions, bool) or not isinstance(self.directions, int) or (
+                self.directions < 4):
+            raise ConfigError(f"touch_around directions must be an integer >= 4, got "
+                              f"{self.directions!r}")
+        for name in ("clearance", "min_radius", "overshoot"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
+                raise ConfigError(f"touch_around {name} must be positive (m), got {v!r}")
+        if not 0 < self.height_fraction < 1:
+            raise ConfigError(f"touch_around height_fraction must be in (0, 1), got "
+                              f"{self.height_fraction!r}")
+
+
+@dataclass
+class AroundTouch:
+    """What :func:`touch_around` measured.
+
+    Attributes:
+        contacts: `k x 3` finger A's leading point at each touch's onset (m), one per
+            probe that met something with A.
+        directions: `k x 2` each of those probes' motion (horizontal unit vectors).
+        objects: per contact the simulation's touched object (for scoring only).
+        probes: every probe's signals, those that met nothing included.
+    """
+
+    contacts: np.ndarray
+    directions: np.ndarray
+    objects: list[str | None]
+    probes: list[ProbeSignals]
+
+
+def touch_around(world: World, sensor: SensorModel, estimate: ObjectEstimate,
+                 options: AroundTouchOptions | None = None) -> AroundTouch:
+    """Probe towards the estimated centre from evenly spaced bearings all around it with
+    finger A in the probing posture: the re-localisation of last resort, when a side touch
+    found no faces where the box put them (a box fitted to a few contacts of one face, an
+    object the exploration saw from one side only). Each probe starts outside the
+    estimate (further out where that start intersects something) at half the estimated
+    height and goes at most ``overshoot`` past the centre; its first contact, if finger A
+    made it, is a point on whatever stands nearest on that bearing: the object, or a
+    neighbour (the caller sorts them out).
+
+    Raises:
+        RobotError: no probe met anything with finger A.
+    """
+    o = options if options is not None else AroundTouchOptions()
+    c = np.asarray(estimate.centre, dtype=float)
+    size = np.asarray(estimate.size, dtype=float)
+    radius = max(o.min_radius, 0.5 * float(np.hypot(size[0], size[1])) + o.clearance)
+    z = world.workspace.lower[2] + o.height_fraction * float(size[2])
+    contacts, dirs, objects, probes = [], [], [], []
+    for k in range(o.directions):
+        bearing = 2 * np.pi * k / o.directions
+        out = np.array([np.cos(bearing), np.sin(bearing), 0.0])
+        res = None
+        for r in (radius, *(radius + f for f in o.further)):
+            start = c + r * out
+            start[2] = z
+            try:
+                res = probe_line(world, start, -out, r + o.overshoot, sensor=sensor,
+                                 config=o.probe)
+                break
+            except PlacementError:
+                continue
+        if res is None:
+            continue
+        probes.append(res)
+        if res.contact is not None and res.finger == "A":
+            contacts.append(np.asarray(res.contact, dtype=float))
+            dirs.append(-out[:2])
+            objects.append(res.contact_object)
+    if not contacts:
+        raise RobotError(f"touch around {c[:2].round(3).tolist()}: no probe of "
+                         f"{o.directions} met anything with finger A")
+    return AroundTouch(np.array(contacts), np.array(dirs), objects, probes)

@@ -43,7 +43,15 @@ import numpy as np
 from tactgp.errors import ConfigError
 from tactgp.robot import actions as actions_mod
 from tactgp.robot import objects as objects_mod
-from tactgp.robot.ends import EndTouch, EndTouchOptions, touch_ends, touch_sides
+from tactgp.robot.ends import (
+    AroundTouch,
+    AroundTouchOptions,
+    EndTouch,
+    EndTouchOptions,
+    touch_around,
+    touch_ends,
+    touch_sides,
+)
 from tactgp.robot.geometric_probe import geometric_probe
 from tactgp.robot.probe import ProbeConfig, dynamic_probe
 from tactgp.robot.refine import Refinement, RefineOptions, refine_estimate
@@ -289,6 +297,19 @@ class TactileRobot:
         re-localisation of an estimate an action found off); the corrected pose is
         ``.estimate``."""
         return self._touch_pair("touch_sides", touch_sides, obj, options)
+
+    def touch_around(self, obj: ObjectEstimate, options: AroundTouchOptions | None = None
+                     ) -> AroundTouch:
+        """Probe towards the object's estimated centre from bearings all around it with
+        finger A (:func:`tactgp.robot.ends.touch_around`, the re-localisation of last
+        resort): the touches, not a pose; the chain fits the box."""
+        result = self._checked(
+            "touch_around", lambda: touch_around(self.world, self.sensor, obj, options),
+            lambda r: r.probes[0].events)
+        if self.observer is not None:
+            for p in result.probes:
+                self.observer.log_probe(self.world, p, p.time[0] if len(p.time) else 0.0)
+        return result
 
     def _touch_pair(self, kind: str, fn: Callable[..., EndTouch], obj: ObjectEstimate,
                     options: EndTouchOptions | None) -> EndTouch:

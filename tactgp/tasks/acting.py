@@ -26,6 +26,7 @@ from tactgp.errors import (
     PhysicsDivergenceError,
     RobotError,
 )
+from tactgp.perception.localisation.tactile import fit_box_faces
 from tactgp.robot.actions.options import LiftOptions, PressOptions, SlideOptions
 from tactgp.robot.refine import RefineOptions
 from tactgp.robot.robot import TactileRobot
@@ -58,6 +59,14 @@ NEIGHBOUR_REACH = 0.025
 #: tuning seeds 110-129: 90th percentile 2.0 mm, 95th 3.0 mm); a finger that lands on the
 #: object's top instead stops there (a guarded descent) and the action fails as before.
 CLOSE_CLEARANCE = 0.004
+
+#: A touch all around an object (:func:`relocalise_around`) within this of another
+#: object's box (m) is taken for that neighbour's: a box the localisation got right lies
+#: within a few millimetres of its faces (set, not tuned).
+AROUND_NEIGHBOUR_MARGIN = 0.010
+#: The fewest touches on the object itself that :func:`relocalise_around` fits a box to:
+#: two per face of the four, less two for faces a neighbour hides (set, not tuned).
+MIN_AROUND_TOUCHES = 6
 
 #: An action on one object: ``act(estimate, property)`` -> (features, the refined
 #: estimate, a dict or an :class:`ObjectEstimate`, or None).
@@ -120,7 +129,7 @@ def _act_shifted(act: Act, estimates: Sequence[ObjectEstimate], i: int, prop: st
 def act_or_relocalise(robot: TactileRobot, estimates: list[ObjectEstimate], i: int,
                       prop: str, act: Act, relocalise: bool = True,
                       close_act: Act | None = None, close: set[int] | None = None,
-                      ) -> tuple[np.ndarray, object]:
+                      around: bool = False) -> tuple[np.ndarray, object]:
     """``act(estimates[i], prop)``, and what the chain does when it fails on the robot.
 
     ``act(estimate, property)`` returns (features, the refined estimate or None);
@@ -131,7 +140,9 @@ def act_or_relocalise(robot: TactileRobot, estimates: list[ObjectEstimate], i: i
     the object (``estimates[i]`` is replaced by the touched estimate) and the action is
     tried once more, unless the touched faces lie in another object's box (a piece:
     dropped). An object the close descent served is added to ``close``, and its later
-    actions descend close at once. E2 acts on one object this way
+    actions descend close at once. With ``around``, a side touch that fails, or an action
+    that fails again on the touched box, is followed by touches all around the object
+    (:func:`relocalise_around`) and one last try on that box. E2 acts on one object this way
     (:mod:`tactgp.experiments.e2_record`), the chain on each of its objects.
 
     Raises:
@@ -175,8 +186,11 @@ def act_or_relocalise(robot: TactileRobot, estimates: list[ObjectEstimate], i: i
     try:
         est = robot.touch_sides(estimates[i]).estimate
     except RobotError as exc:
-        raise ActionFailedError(f"{prop} on object {i}: {first}; re-localising it by "
-                                f"touch failed too: {exc}") from exc
+        if not around:
+            raise ActionFailedError(f"{prop} on object {i}: {first}; re-localising it by "
+                                    f"touch failed too: {exc}") from exc
+        return _act_around(robot, estimates, i, prop, act,
+                           f"{first}; the side touch failed: {exc}")
     other = _other_box(est.centre, estimates, i)
     if other is not None:
         raise ActionFailedError(
@@ -186,8 +200,65 @@ def act_or_relocalise(robot: TactileRobot, estimates: list[ObjectEstimate], i: i
     try:
         return act(est, prop)
     except RobotError as exc:
-        raise ActionFailedError(f"{prop} on object {i}, re-localised by touch: "
-                                f"{exc}") from exc
+        if not around:
+            raise ActionFailedError(f"{prop} on object {i}, re-localised by touch: "
+                                    f"{exc}") from exc
+        return _act_around(robot, estimates, i, prop, act,
+                           f"{first}; re-localised by a side touch: {exc}")
+
+
+def relocalise_around(robot: TactileRobot, estimates: Sequence[ObjectEstimate], i: int
+                      ) -> ObjectEstimate:
+    """Object ``i``'s box from touches all around it (:meth:`TactileRobot.touch_around`):
+    the touches that lie within :data:`AROUND_NEIGHBOUR_MARGIN` of another object's box
+    are that neighbour's and left out; the rest give the box by the localisation's own
+    face fit (:func:`tactgp.perception.localisation.tactile.fit_box_faces`, each touch
+    with its probe's direction); height and base are kept.
+
+    Raises:
+        RobotError: fewer than :data:`MIN_AROUND_TOUCHES` touches on the object, or
+            fewer than three of its faces touched.
+    """
+    est = estimates[i]
+    t = robot.touch_around(est)
+    keep = [k for k, p in enumerate(t.contacts)
+            if _other_box(p, estimates, i, AROUND_NEIGHBOUR_MARGIN) is None]
+    if len(keep) < MIN_AROUND_TOUCHES:
+        raise RobotError(f"touch around object {i}: {len(keep)} of {len(t.contacts)} "
+                         f"touches off the neighbours' boxes, fewer than "
+                         f"{MIN_AROUND_TOUCHES}")
+    fit = fit_box_faces(t.contacts[keep], t.directions[keep])
+    if fit.faces_seen < 3:
+        raise RobotError(f"touch around object {i}: the touches lie on {fit.faces_seen} "
+                         "faces, fewer than three")
+    centre = np.asarray(est.centre, dtype=float).copy()
+    centre[:2] = fit.centre
+    size = np.asarray(est.size, dtype=float).copy()
+    size[:2] = (fit.length, fit.width)
+    return ObjectEstimate(centre=centre, size=size, yaw=float(fit.yaw))
+
+
+def _act_around(robot: TactileRobot, estimates: list[ObjectEstimate], i: int, prop: str,
+                act: Act, why: str) -> tuple[np.ndarray, object]:
+    """The last resort of :func:`act_or_relocalise`: re-localise object ``i`` by touching
+    all around it and act once more on that box."""
+    try:
+        est = relocalise_around(robot, estimates, i)
+    except RobotError as exc:
+        raise ActionFailedError(f"{prop} on object {i}: {why}; touching all around it "
+                                f"failed too: {exc}") from exc
+    other = _other_box(est.centre, estimates, i)
+    if other is not None:
+        raise ActionFailedError(
+            f"{prop} on object {i}: {why}; touched all around, its centre lies in object "
+            f"{other}'s box (one object localised as two): object {i} is dropped")
+    estimates[i] = est
+    try:
+        return act(est, prop)
+    except RobotError as exc:
+        raise ActionFailedError(f"{prop} on object {i}, re-localised by touching all "
+                                f"around it ({est.size[0] * 1e3:.0f} x "
+                                f"{est.size[1] * 1e3:.0f} mm): {exc}") from exc
 
 
 def robot_sampler(
@@ -270,7 +341,7 @@ def robot_sampler(
             raise ConfigError(f"unknown property {prop!r}; properties are "
                               f"{DEFAULT_PROPERTY_NAMES}")
         x, refined = act_or_relocalise(robot, estimates, i, prop, act, relocalise,
-                                       close_act=close_act, close=close)
+                                       close_act=close_act, close=close, around=relocalise)
         if refined is not None:
             estimates[i] = _as_estimate(refined)
         x = np.asarray(x, dtype=np.float64)
@@ -281,5 +352,7 @@ def robot_sampler(
     return sample
 
 
-__all__ = ["CLOSE_CLEARANCE", "DESCRIPTORS", "GRASP_END_MARGIN", "NEIGHBOUR_REACH",
-           "NEIGHBOUR_SHIFTS", "Act", "act_or_relocalise", "estimates_from_report", "robot_sampler"]
+__all__ = ["AROUND_NEIGHBOUR_MARGIN", "CLOSE_CLEARANCE", "DESCRIPTORS", "GRASP_END_MARGIN",
+           "MIN_AROUND_TOUCHES", "NEIGHBOUR_REACH", "NEIGHBOUR_SHIFTS", "Act",
+           "act_or_relocalise", "estimates_from_report", "relocalise_around",
+           "robot_sampler"]

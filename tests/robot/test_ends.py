@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from tactgp.errors import ConfigError, RobotError
-from tactgp.robot.ends import EndTouchOptions
+from tactgp.robot.ends import AroundTouchOptions, EndTouchOptions
 from tactgp.robot.probe import probe_line
 from tactgp.robot.robot import TactileRobot
 from tactgp.robot.scene import PlacedObject, Scene
@@ -114,3 +114,20 @@ def test_side_touch_over_empty_table_is_refused():
                          yaw=true.yaw)
     with pytest.raises(RobotError, match=r"side touch \(\+ side\): no face"):
         robot.touch_sides(est)
+
+
+def test_bad_around_settings_name_themselves():
+    with pytest.raises(ConfigError, match="touch_around directions must be an integer >= 4"):
+        AroundTouchOptions(directions=3)
+    with pytest.raises(ConfigError, match="touch_around overshoot must be positive"):
+        AroundTouchOptions(overshoot=-0.01)
+    with pytest.raises(ConfigError, match="touch_around height_fraction"):
+        AroundTouchOptions(height_fraction=0.0)
+
+
+def test_touching_around_empty_table_is_refused():
+    robot = TactileRobot(Scene([PlacedObject("glass_block", (0.15, 0.2), 0.0)]), seed=0)
+    est = ObjectEstimate(centre=np.array([0.45, 0.7, 0.035]),
+                         size=np.array([0.12, 0.05, 0.07]), yaw=0.0)
+    with pytest.raises(RobotError, match="no probe of 6 met anything"):
+        robot.touch_around(est, AroundTouchOptions(directions=6))

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tactgp.errors import ActionFailedError
+from tactgp.errors import ActionFailedError, RobotError
 from tactgp.robot.robot import TactileRobot
 from tactgp.robot.scene import PlacedObject, Scene
 from tactgp.robot.signals import ObjectEstimate
@@ -93,3 +93,46 @@ def test_a_neighbour_along_the_whole_face_is_cleared_by_a_closer_descent(monkeyp
     assert s[0] == pytest.approx(ref(0, "stiffness")[0], rel=0.01)
     assert t[:3] == pytest.approx(ref(0, "texture")[:3], rel=0.1)
     assert robot.disturbances == []
+
+
+def _one_face_box(true: ObjectEstimate) -> ObjectEstimate:
+    """A box like the demo's (tuning seed 112, second layout) for an object the
+    exploration saw from one side only: 59 x 55 mm, its centre 25 mm off, 67 degrees
+    turned."""
+    u = np.array([np.cos(true.yaw), np.sin(true.yaw), 0.0])
+    n = np.array([-u[1], u[0], 0.0])
+    return ObjectEstimate(centre=true.centre + 0.02 * u - 0.015 * n,
+                          size=np.array([0.059, 0.055, true.size[2]]),
+                          yaw=float((true.yaw + np.radians(67.0)) % np.pi))
+
+
+def _block_beside_a_bar() -> Scene:
+    # glass_block (120 x 50 mm) at -41 degrees, a bar 45 mm off its corner
+    return Scene([PlacedObject("glass_block", (0.34, 0.39), -0.72),
+                  PlacedObject("wood_bar_grooved", (0.34, 0.53), 0.0)])
+
+
+def test_touching_all_around_finds_the_box_a_side_touch_cannot():
+    robot = TactileRobot(_block_beside_a_bar(), seed=0)
+    true = robot.true_estimate("glass_block")
+    estimates = [_one_face_box(true), robot.true_estimate("wood_bar_grooved")]
+    with pytest.raises(RobotError):
+        robot.touch_sides(estimates[0])
+    est = acting.relocalise_around(robot, estimates, 0)
+    assert np.linalg.norm(est.centre[:2] - true.centre[:2]) < 0.003
+    assert abs((est.yaw - true.yaw + np.pi / 2) % np.pi - np.pi / 2) < np.radians(2.0)
+    assert est.size[:2] == pytest.approx(true.size[:2], abs=0.004)
+    assert robot.disturbances == []
+
+
+def test_a_press_on_a_one_face_box_is_made_on_the_box_touched_all_around():
+    robot = TactileRobot(_block_beside_a_bar(), seed=0)
+    true = robot.true_estimate("glass_block")
+    estimates = [_one_face_box(true), robot.true_estimate("wood_bar_grooved")]
+    with pytest.raises(ActionFailedError, match="met something while descending"):
+        robot_sampler(TactileRobot(_block_beside_a_bar(), seed=0), estimates,
+                      relocalise=False)(0, "stiffness")
+    s = robot_sampler(robot, estimates, relocalise=True)(0, "stiffness")
+    alone = TactileRobot(Scene([PlacedObject("glass_block", (0.34, 0.39), -0.72)]), seed=0)
+    reference = robot_sampler(alone, [alone.true_estimate("glass_block")])(0, "stiffness")
+    assert s[0] == pytest.approx(reference[0], rel=0.01)
