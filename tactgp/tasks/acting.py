@@ -179,7 +179,13 @@ def act_or_relocalise(robot: TactileRobot, estimates: list[ObjectEstimate], i: i
                     close.add(i)
                 return out
         if other is not None and prop != "com":
-            out = _act_shifted(act, estimates, i, prop, first, other)
+            try:
+                out = _act_shifted(act, estimates, i, prop, first, other)
+            except ActionFailedError as exc:
+                if not around:
+                    raise
+                # the neighbour the finger met may be a piece of this object's own
+                return _act_around(robot, estimates, i, prop, act, str(exc))
             if act is close_act and close is not None:
                 close.add(i)
             return out

@@ -8,7 +8,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tactgp.errors import ActionFailedError, RobotError
+from tactgp.errors import ActionFailedError, ApproachBlockedError, RobotError
+from tactgp.robot.ends import AroundTouch
 from tactgp.robot.robot import TactileRobot
 from tactgp.robot.scene import PlacedObject, Scene
 from tactgp.robot.signals import ObjectEstimate
@@ -136,3 +137,58 @@ def test_a_press_on_a_one_face_box_is_made_on_the_box_touched_all_around():
     alone = TactileRobot(Scene([PlacedObject("glass_block", (0.34, 0.39), -0.72)]), seed=0)
     reference = robot_sampler(alone, [alone.true_estimate("glass_block")])(0, "stiffness")
     assert s[0] == pytest.approx(reference[0], rel=0.01)
+
+
+class _TouchStub:
+    """A robot whose side touch finds nothing and whose touches all around lie on the
+    true 120 x 50 mm box at (0.3, 0.5), yaw 0: 4 on each long face, 2 on each end."""
+
+    def touch_sides(self, est):
+        raise RobotError("side touch: no face within 35 mm")
+
+    def touch_around(self, est):
+        xs = [0.26, 0.28, 0.32, 0.34]
+        pts = ([(x, 0.525) for x in xs] + [(x, 0.475) for x in xs]
+               + [(0.36, y) for y in (0.49, 0.51)] + [(0.24, y) for y in (0.49, 0.51)])
+        dirs = [(0, -1)] * 4 + [(0, 1)] * 4 + [(-1, 0)] * 2 + [(1, 0)] * 2
+        return AroundTouch(np.array([(x, y, 0.03) for x, y in pts]), np.array(dirs, float),
+                           [None] * len(pts), [])
+
+
+def test_a_grasp_blocked_wherever_it_fits_is_tried_on_the_box_touched_all_around():
+    """The 'neighbour' a finger met is a stray cluster beside a badly boxed object: moving
+    along the length does not help, the box from touches all around does."""
+    true_centre = np.array([0.3, 0.5])
+    bad = ObjectEstimate(centre=np.array([0.3, 0.515, 0.035]),
+                         size=np.array([0.12, 0.03, 0.07]), yaw=0.0)
+    stray = ObjectEstimate(centre=np.array([0.3, 0.44, 0.035]),
+                           size=np.array([0.08, 0.02, 0.07]), yaw=0.0)
+    tried = []
+
+    def act(est, prop):
+        tried.append(est)
+        if np.linalg.norm(np.asarray(est.centre[:2]) - true_centre) > 0.003:
+            raise ApproachBlockedError("A", np.array([0.3, 0.47, 0.07]), 1.0)
+        return np.array([1.0]), None
+
+    estimates = [bad, stray]
+    with pytest.raises(ActionFailedError, match="wherever the grasp fitted"):
+        acting.act_or_relocalise(_TouchStub(), list(estimates), 0, "stiffness", act)
+    x, _ = acting.act_or_relocalise(_TouchStub(), estimates, 0, "stiffness", act,
+                                    around=True)
+    assert x[0] == 1.0
+    assert np.linalg.norm(estimates[0].centre[:2] - true_centre) < 1e-3
+    assert estimates[0].size[:2] == pytest.approx([0.12, 0.05], abs=1e-3)
+    assert estimates[0].yaw == pytest.approx(0.0, abs=1e-3) or (
+        estimates[0].yaw == pytest.approx(np.pi, abs=1e-3))
+
+
+def test_touches_all_around_on_too_few_faces_are_refused():
+    class _Few(_TouchStub):
+        def touch_around(self, est):
+            t = super().touch_around(est)
+            return AroundTouch(t.contacts[:8], t.directions[:8], t.objects[:8], [])
+    est = ObjectEstimate(centre=np.array([0.3, 0.5, 0.035]),
+                         size=np.array([0.12, 0.05, 0.07]), yaw=0.0)
+    with pytest.raises(RobotError, match="on 2 faces, fewer than three"):
+        acting.relocalise_around(_Few(), [est], 0)
