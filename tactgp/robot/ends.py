@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from tactgp.errors import ConfigError, PlacementError, RobotError
+from tactgp.errors import ConfigError, PhysicsDivergenceError, PlacementError, RobotError
 from tactgp.robot.probe import ProbeConfig, probe_line
 from tactgp.robot.sensors import SensorModel
 from tactgp.robot.signals import ObjectEstimate, ProbeSignals
@@ -271,7 +271,7 @@ def touch_around(world: World, sensor: SensorModel, estimate: ObjectEstimate,
     estimate (further out where that start intersects something) at half the estimated
     height and goes at most ``overshoot`` past the centre; its first contact, if finger A
     made it, is a point on whatever stands nearest on that bearing: the object, or a
-    neighbour (the caller sorts them out).
+    neighbour (the caller sorts them out). A bearing the arm cannot reach is skipped.
 
     Raises:
         RobotError: no probe met anything with finger A.
@@ -295,6 +295,10 @@ def touch_around(world: World, sensor: SensorModel, estimate: ObjectEstimate,
                 break
             except PlacementError:
                 continue
+            except PhysicsDivergenceError:
+                raise
+            except RobotError:   # out of the arm's reach on this bearing: the next one
+                break
         if res is None:
             continue
         probes.append(res)
