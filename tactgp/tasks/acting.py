@@ -26,7 +26,13 @@ from tactgp.errors import (
     PhysicsDivergenceError,
     RobotError,
 )
-from tactgp.perception.localisation.tactile import fit_box_faces
+from tactgp.perception.localisation.tactile import (
+    DEFAULT_FIT_TOLERANCE,
+    DEFAULT_FREE_MARGIN,
+    DEFAULT_MIN_INLIER_FRACTION,
+    fit_box_faces,
+    free_space_violations,
+)
 from tactgp.robot.actions.options import LiftOptions, PressOptions, SlideOptions
 from tactgp.robot.refine import RefineOptions
 from tactgp.robot.robot import TactileRobot
@@ -219,11 +225,14 @@ def relocalise_around(robot: TactileRobot, estimates: Sequence[ObjectEstimate], 
     the touches that lie within :data:`AROUND_NEIGHBOUR_MARGIN` of another object's box
     are that neighbour's and left out; the rest give the box by the localisation's own
     face fit (:func:`tactgp.perception.localisation.tactile.fit_box_faces`, each touch
-    with its probe's direction); height and base are kept.
+    with its probe's direction); height and base are kept. The box must pass the
+    localisation's own test of one object: at least 80 % of the touches on its faces and
+    no probe's free path through it (two objects touched as one fail it: a probe goes
+    into the gap between them).
 
     Raises:
-        RobotError: fewer than :data:`MIN_AROUND_TOUCHES` touches on the object, or
-            fewer than three of its faces touched.
+        RobotError: fewer than :data:`MIN_AROUND_TOUCHES` touches on the object, fewer
+            than three of its faces touched, or a box that fails the test.
     """
     est = estimates[i]
     t = robot.touch_around(est)
@@ -233,10 +242,21 @@ def relocalise_around(robot: TactileRobot, estimates: Sequence[ObjectEstimate], 
         raise RobotError(f"touch around object {i}: {len(keep)} of {len(t.contacts)} "
                          f"touches off the neighbours' boxes, fewer than "
                          f"{MIN_AROUND_TOUCHES}")
-    fit = fit_box_faces(t.contacts[keep], t.directions[keep])
+    pts = t.contacts[keep]
+    fit = fit_box_faces(pts, t.directions[keep])
     if fit.faces_seen < 3:
         raise RobotError(f"touch around object {i}: the touches lie on {fit.faces_seen} "
                          "faces, fewer than three")
+    # the localisation's own test of one object (tactile.merge_fragments): the touches on
+    # its faces, and no probe's free path through it
+    inliers = float(np.mean(fit.residuals <= DEFAULT_FIT_TOLERANCE))
+    free = np.array([(p.start, p.start + p.depth * np.asarray(p.direction)) for p in t.probes])
+    crossed = free_space_violations(fit, free, float(pts[:, 2].max()), DEFAULT_FREE_MARGIN)
+    if inliers < DEFAULT_MIN_INLIER_FRACTION or crossed:
+        raise RobotError(
+            f"touch around object {i}: no one object's box explains the touches (the "
+            f"{fit.length * 1e3:.0f} x {fit.width * 1e3:.0f} mm fit holds "
+            f"{inliers:.0%} of them on its faces, and {crossed} probe path(s) cross it)")
     centre = np.asarray(est.centre, dtype=float).copy()
     centre[:2] = fit.centre
     size = np.asarray(est.size, dtype=float).copy()

@@ -5,6 +5,8 @@ dropped. Checked against the same press on the true pose."""
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -192,3 +194,22 @@ def test_touches_all_around_on_too_few_faces_are_refused():
                          size=np.array([0.12, 0.05, 0.07]), yaw=0.0)
     with pytest.raises(RobotError, match="on 2 faces, fewer than three"):
         acting.relocalise_around(_Few(), [est], 0)
+
+
+def test_two_objects_touched_as_one_are_refused():
+    """Touches all around two 120 x 50 mm blocks 30 mm apart (at y 0.46 and 0.54): the
+    hull's faces fit one 120 x 130 mm box, but a probe along the gap went through it."""
+    class _Two(_TouchStub):
+        def touch_around(self, est):
+            xs = [0.26, 0.28, 0.32, 0.34]
+            pts = ([(x, 0.565) for x in xs] + [(x, 0.435) for x in xs]
+                   + [(0.36, y) for y in (0.45, 0.55)] + [(0.24, y) for y in (0.45, 0.55)])
+            dirs = [(0, -1)] * 4 + [(0, 1)] * 4 + [(-1, 0)] * 2 + [(1, 0)] * 2
+            gap = SimpleNamespace(start=np.array([0.45, 0.5, 0.03]),
+                                  direction=np.array([-1.0, 0.0, 0.0]), depth=0.18)
+            return AroundTouch(np.array([(x, y, 0.03) for x, y in pts]),
+                               np.array(dirs, float), [None] * len(pts), [gap])
+    est = ObjectEstimate(centre=np.array([0.3, 0.5, 0.035]),
+                         size=np.array([0.12, 0.05, 0.07]), yaw=0.0)
+    with pytest.raises(RobotError, match=r"no one object's box .* 1 probe path\(s\) cross"):
+        acting.relocalise_around(_Two(), [est], 0)
