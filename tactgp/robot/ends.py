@@ -44,6 +44,18 @@ from tactgp.robot.signals import ObjectEstimate, ProbeSignals
 from tactgp.robot.world import World
 
 
+def _check_touch_options(options: object, what: str, lengths: tuple[str, ...]) -> None:
+    """Fail on a length among ``lengths`` that is not positive, or a ``height_fraction``
+    outside (0, 1), naming the value."""
+    for name in lengths:
+        v = getattr(options, name)
+        if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
+            raise ConfigError(f"{what} {name} must be positive (m), got {v!r}")
+    h = options.height_fraction  # type: ignore[attr-defined]
+    if not 0 < h < 1:
+        raise ConfigError(f"{what} height_fraction must be in (0, 1), got {h!r}")
+
+
 @dataclass(frozen=True)
 class EndTouchOptions:
     """Settings of :func:`touch_ends`.
@@ -73,13 +85,8 @@ class EndTouchOptions:
     probe: ProbeConfig = field(default_factory=ProbeConfig)
 
     def __post_init__(self) -> None:
-        for name in ("clearance", "reach", "max_correction", "far_clearance"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
-                raise ConfigError(f"end touch {name} must be positive (m), got {v!r}")
-        if not 0 < self.height_fraction < 1:
-            raise ConfigError(f"end touch height_fraction must be in (0, 1), got "
-                              f"{self.height_fraction!r}")
+        _check_touch_options(self, "end touch",
+                             ("clearance", "reach", "max_correction", "far_clearance"))
 
 
 @dataclass
@@ -235,13 +242,7 @@ class AroundTouchOptions:
                 self.directions < 4):
             raise ConfigError(f"touch_around directions must be an integer >= 4, got "
                               f"{self.directions!r}")
-        for name in ("clearance", "min_radius", "overshoot"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
-                raise ConfigError(f"touch_around {name} must be positive (m), got {v!r}")
-        if not 0 < self.height_fraction < 1:
-            raise ConfigError(f"touch_around height_fraction must be in (0, 1), got "
-                              f"{self.height_fraction!r}")
+        _check_touch_options(self, "touch_around", ("clearance", "min_radius", "overshoot"))
 
 
 @dataclass

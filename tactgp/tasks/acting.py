@@ -195,28 +195,22 @@ def act_or_relocalise(robot: TactileRobot, estimates: list[ObjectEstimate], i: i
             if act is close_act and close is not None:
                 close.add(i)
             return out
+    stage = "the side touch failed"
     try:
         est = robot.touch_sides(estimates[i]).estimate
-    except RobotError as exc:
-        if not around:
-            raise ActionFailedError(f"{prop} on object {i}: {first}; re-localising it by "
-                                    f"touch failed too: {exc}") from exc
-        return _act_around(robot, estimates, i, prop, act,
-                           f"{first}; the side touch failed: {exc}")
-    other = _other_box(est.centre, estimates, i)
-    if other is not None:
-        raise ActionFailedError(
-            f"{prop} on object {i}: {first}; the faces touched there are object "
-            f"{other}'s (one object localised as two): object {i} is dropped")
-    estimates[i] = est
-    try:
+        _adopt(estimates, i, est, f"{prop} on object {i}: {first}; the faces touched "
+                                  "there lie in")
+        stage = "re-localised by a side touch"
         return act(est, prop)
+    except ActionFailedError:
+        raise
     except RobotError as exc:
         if not around:
-            raise ActionFailedError(f"{prop} on object {i}, re-localised by touch: "
-                                    f"{exc}") from exc
-        return _act_around(robot, estimates, i, prop, act,
-                           f"{first}; re-localised by a side touch: {exc}")
+            raise ActionFailedError(
+                f"{prop} on object {i}: {first}; re-localising it by touch failed too: {exc}"
+                if stage == "the side touch failed" else
+                f"{prop} on object {i}, re-localised by touch: {exc}") from exc
+        return _act_around(robot, estimates, i, prop, act, f"{first}; {stage}: {exc}")
 
 
 def relocalise_around(robot: TactileRobot, estimates: Sequence[ObjectEstimate], i: int
@@ -273,18 +267,24 @@ def _act_around(robot: TactileRobot, estimates: list[ObjectEstimate], i: int, pr
     except RobotError as exc:
         raise ActionFailedError(f"{prop} on object {i}: {why}; touching all around it "
                                 f"failed too: {exc}") from exc
-    other = _other_box(est.centre, estimates, i)
-    if other is not None:
-        raise ActionFailedError(
-            f"{prop} on object {i}: {why}; touched all around, its centre lies in object "
-            f"{other}'s box (one object localised as two): object {i} is dropped")
-    estimates[i] = est
+    _adopt(estimates, i, est, f"{prop} on object {i}: {why}; touched all around, its "
+                              "centre lies in")
     try:
         return act(est, prop)
     except RobotError as exc:
         raise ActionFailedError(f"{prop} on object {i}, re-localised by touching all "
                                 f"around it ({est.size[0] * 1e3:.0f} x "
                                 f"{est.size[1] * 1e3:.0f} mm): {exc}") from exc
+
+
+def _adopt(estimates: list[ObjectEstimate], i: int, est: ObjectEstimate, why: str) -> None:
+    """Make the re-localised ``est`` object ``i``'s estimate, unless its centre lies in
+    another object's box: then it is a piece of that one, and dropped."""
+    other = _other_box(est.centre, estimates, i)
+    if other is not None:
+        raise ActionFailedError(f"{why} object {other}'s box (one object localised as "
+                                f"two): object {i} is dropped")
+    estimates[i] = est
 
 
 def robot_sampler(
