@@ -170,13 +170,9 @@ def act_or_relocalise(robot: TactileRobot, estimates: list[ObjectEstimate], i: i
         if other is not None and close_act is not None and act is not close_act:
             try:
                 out = close_act(estimates[i], prop)
-            except PhysicsDivergenceError as exc:
-                raise ActionFailedError(f"{prop} on object {i}, descending "
-                                        f"{CLOSE_CLEARANCE * 1e3:.0f} mm off the faces clear "
-                                        f"of object {other}: {exc}") from exc
             except ApproachBlockedError as exc:
                 first, act = exc, close_act
-            except RobotError as exc:
+            except RobotError as exc:   # a divergence included
                 raise ActionFailedError(f"{prop} on object {i}, descending "
                                         f"{CLOSE_CLEARANCE * 1e3:.0f} mm off the faces clear "
                                         f"of object {other}: {exc}") from exc
@@ -191,25 +187,27 @@ def act_or_relocalise(robot: TactileRobot, estimates: list[ObjectEstimate], i: i
                 if not around:
                     raise
                 # the neighbour the finger met may be a piece of this object's own
-                return _act_around(robot, estimates, i, prop, act, str(exc))
+                return _act_around(robot, estimates, i, prop, act,
+                                   str(exc).removeprefix(f"{prop} on object {i}: "))
             if act is close_act and close is not None:
                 close.add(i)
             return out
-    stage = "the side touch failed"
+    touched = False   # whether the side touch gave a box (then the retry on it failed)
     try:
         est = robot.touch_sides(estimates[i]).estimate
         _adopt(estimates, i, est, f"{prop} on object {i}: {first}; the faces touched "
                                   "there lie in")
-        stage = "re-localised by a side touch"
+        touched = True
         return act(est, prop)
     except ActionFailedError:
         raise
     except RobotError as exc:
         if not around:
             raise ActionFailedError(
+                f"{prop} on object {i}, re-localised by touch: {exc}" if touched else
                 f"{prop} on object {i}: {first}; re-localising it by touch failed too: {exc}"
-                if stage == "the side touch failed" else
-                f"{prop} on object {i}, re-localised by touch: {exc}") from exc
+            ) from exc
+        stage = "re-localised by a side touch" if touched else "the side touch failed"
         return _act_around(robot, estimates, i, prop, act, f"{first}; {stage}: {exc}")
 
 
