@@ -126,13 +126,16 @@ recognise:
   threshold: 0.9        # discrimination: stop at MAP > threshold ...
   max_actions: 7        # ... or after this many actions (also target search's limit)
   prior_correction: true  # p(z|o) ~ p(o|z) / p_train(o); false: the paper's p(o|z)
-  # The likelihood's calibration (tactgp/tasks/calibration.py): tempering (one exponent per
-  # property, fitted on leave-one-out predictions of the training samples, at most 1: the
-  # chain learns every object in one pose, so its held-out predictions cannot show that
-  # sharpening would hold in another layout) | temperature (the same fit, up to 20; E4 and
-  # E5, whose training pool varies the pose) | none (the classifier's output as it is; the
-  # paper's).
-  calibration: tempering
+  # The likelihood's calibration (tactgp/tasks/calibration.py): pool (one exponent per
+  # property, fitted across poses on E3's pool for this classifier: trained on one pose of
+  # each of 5 objects, scored on other poses; tactgp/data/pool_exponents.yaml, recomputed
+  # by python -m tactgp.tasks.pool_calibration; discrimination, and target search with
+  # prior_correction false) | tempering (fitted on leave-one-out predictions of the
+  # training samples, at most 1: the chain learns every object in one pose, so those
+  # cannot show how a property holds in another layout) | temperature (the same fit, up to
+  # 20; E4 and E5, whose training pool varies the pose) | none (the classifier's output as
+  # it is; the paper's).
+  calibration: pool
   target: null          # target search: a learned object's name or class index
   n_unknown: 2          # target search: learned objects replaced by never-learned ones
   target_threshold: 0.9     # tau_1

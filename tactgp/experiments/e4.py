@@ -63,7 +63,11 @@ from tactgp.experiments.pool import (
 )
 from tactgp.experiments.runner import Experiment, Job, Plan, is_done, publish_target
 from tactgp.experiments.runner import main as run_main
-from tactgp.tasks.calibration import check_calibration, expected_calibration_error
+from tactgp.tasks.calibration import (
+    HELD_OUT_CALIBRATIONS,
+    check_calibration,
+    expected_calibration_error,
+)
 from tactgp.tasks.recognise import ObservationModel, discriminate
 
 #: This experiment's key in every derived seed.
@@ -102,7 +106,7 @@ def settings_from(cfg: DictConfig, experiment: str = "e4") -> dict[str, Any]:
     if settings["stage"] not in ("all", "run", "report"):
         raise ConfigError(
             f"{experiment}.stage must be all, run or report, got {settings['stage']!r}")
-    check_calibration(settings.get("calibration", "none"))
+    check_calibration(settings.get("calibration", "none"), HELD_OUT_CALIBRATIONS)
     if settings["observations"] not in ("test_set", "pool"):
         raise ConfigError(
             f"{experiment}.observations must be test_set or pool, got "

@@ -50,9 +50,13 @@ from tactgp.errors import ConfigError, InvalidInputError
 from tactgp.tasks.learn import class_probabilities
 
 #: Calibration methods of the recognition's observation model: ``temperature`` (the
-#: exponent fitted within :data:`EXPONENT_BOUNDS`) and ``tempering`` (the same fit capped at
-#: 1: the likelihood is made less confident, never more; :data:`TEMPERING_MAX`).
-CALIBRATIONS = ("none", "temperature", "tempering")
+#: exponent fitted within :data:`EXPONENT_BOUNDS`), ``tempering`` (the same fit capped at
+#: 1: the likelihood is made less confident, never more; :data:`TEMPERING_MAX`) and
+#: ``pool`` (exponents given, fitted across poses on E3's pool:
+#: :mod:`tactgp.tasks.pool_calibration`; the chain's).
+CALIBRATIONS = ("none", "temperature", "tempering", "pool")
+#: Those fitted on the classifier's own held-out training samples (E4 and E5 offer these).
+HELD_OUT_CALIBRATIONS = ("none", "temperature", "tempering")
 
 #: The cap of ``tempering``. Why: held-out predictions measure how well a classifier
 #: predicts samples like its own training samples. Where every training sample of an
@@ -75,10 +79,10 @@ EXPONENT_BOUNDS = (0.05, 20.0)
 EXPONENT_PRIOR_SCALE = 1.0
 
 
-def check_calibration(value: object) -> str:
-    """``value`` if it names a calibration method, else one clear error."""
-    if value not in CALIBRATIONS:
-        raise ConfigError(f"calibration must be one of {', '.join(CALIBRATIONS)}, got "
+def check_calibration(value: object, allowed: Sequence[str] = CALIBRATIONS) -> str:
+    """``value`` if it names a calibration method of ``allowed``, else one clear error."""
+    if value not in allowed:
+        raise ConfigError(f"calibration must be one of {', '.join(allowed)}, got "
                           f"{value!r}")
     return str(value)
 

@@ -61,6 +61,7 @@ from tactgp.robot.robot import TactileRobot
 from tactgp.robot.scene import Scene, generate_scene
 from tactgp.tasks.acting import DESCRIPTORS, estimates_from_report, robot_sampler
 from tactgp.tasks.calibration import check_calibration
+from tactgp.tasks.pool_calibration import pool_exponents
 from tactgp.tasks.from_config import (
     exploration_settings,
     explore_scene,
@@ -133,6 +134,8 @@ def check_chain_config(cfg: DictConfig, n_objects: int | None = None) -> None:
         raise ConfigError(f"learn.texture_descriptor must be one of {DESCRIPTORS}, "
                           f"got {cfg.learn.texture_descriptor!r}")
     check_calibration(rc.get("calibration", "none"))
+    if rc.get("calibration", "none") == "pool":
+        pool_exponents_of(cfg)
     layout_seed(cfg)
     for key in ("touch_ends", "relocalise", "join_pieces"):
         v = cfg.robot.get(key, False)
@@ -143,6 +146,14 @@ def check_chain_config(cfg: DictConfig, n_objects: int | None = None) -> None:
         if isinstance(k, bool) or not isinstance(k, int) or not 0 <= k < n:
             raise ConfigError(f"recognise.n_unknown must be an integer in [0, {n - 1}] "
                               f"(objects replaced by never-learned ones), got {k!r}")
+
+
+def pool_exponents_of(cfg: DictConfig) -> dict[str, float]:
+    """The ``pool`` calibration's exponents for this run's classifier, texture
+    descriptor, CoM feature, update and task (:mod:`tactgp.tasks.pool_calibration`)."""
+    return pool_exponents(cfg.model.classification, str(cfg.learn.texture_descriptor),
+                          float(cfg.learn.com_gamma), bool(cfg.recognise.prior_correction),
+                          task=str(cfg.recognise.task))
 
 
 def refine_options(cfg: DictConfig) -> RefineOptions:
@@ -412,13 +423,14 @@ def _recognise(cfg, robot, estimates, report, scene, learning, learned, unknown,
                logger, show) -> list[dict]:
     rc = cfg.recognise
     calibration = str(rc.get("calibration", "none"))
+    exponents = pool_exponents_of(cfg) if calibration == "pool" else None
     if target is None:
         model = ObservationModel.from_learning(learning, class_names=tuple(learned),
-                                               calibration=calibration)
+                                               calibration=calibration, exponents=exponents)
     else:
         features, labels = learning.training_data()
         model = target_observation_model(cfg.model.classification, features, labels, target,
-                                         calibration=calibration)
+                                         calibration=calibration, exponents=exponents)
     names2 = [o.get("true_object") for o in report["objects"]]
     step = 0
 

@@ -107,8 +107,11 @@ class ObservationModel:
             the ``"temperature"`` calibration fits its exponents; ``None`` without it.
         calibration: ``"none"`` (the classifier's output as it is), ``"temperature"``
             (:mod:`tactgp.tasks.calibration`: the likelihood tempered by a per-property
-            exponent fitted on ``held_out``) or ``"tempering"`` (the same exponent, at
-            most 1).
+            exponent fitted on ``held_out``), ``"tempering"`` (the same exponent, at
+            most 1) or ``"pool"`` (the exponents given in ``exponents``).
+        exponents: Per property name, the exponent of the ``"pool"`` calibration
+            (:func:`~tactgp.tasks.pool_calibration.pool_exponents`: fitted across poses,
+            for the update the run uses); ``None`` without it.
     """
 
     property_names: tuple[str, ...]
@@ -120,6 +123,7 @@ class ObservationModel:
     class_names: tuple[str, ...] | None = None
     held_out: list[tuple[torch.Tensor, torch.Tensor]] | None = None
     calibration: str = "none"
+    exponents: Mapping[str, float] | None = None
     _exponents: dict[tuple[int, bool], float] = field(init=False, default_factory=dict,
                                                        repr=False)
 
@@ -137,7 +141,13 @@ class ObservationModel:
                 f"class_names must name the {n} classes, got {self.class_names!r}"
             )
         check_calibration(self.calibration)
-        if self.calibration != "none" and self.held_out is None:
+        if self.calibration == "pool":
+            missing = [p for p in self.property_names
+                       if self.exponents is None or p not in self.exponents]
+            if missing:
+                raise InvalidInputError(f"calibration 'pool' needs an exponent for every "
+                                        f"property; none given for {missing}")
+        elif self.calibration != "none" and self.held_out is None:
             raise InvalidInputError(f"calibration {self.calibration!r} needs held_out "
                                     "predictions (build with from_classifiers or fit)")
 
@@ -154,6 +164,7 @@ class ObservationModel:
         labels: Mapping[str, np.ndarray],
         class_names: Sequence[str] | None = None,
         calibration: str = "none",
+        exponents: Mapping[str, float] | None = None,
     ) -> ObservationModel:
         """Wrap fitted classifiers and compute their outputs on their training data.
 
@@ -163,8 +174,10 @@ class ObservationModel:
             features: Per property name, its `M_k x d_k` training features.
             labels: Per property name, its `M_k` training labels.
             class_names: Optional names of the classes.
-            calibration: ``"none"`` or ``"temperature"`` (then the leave-one-out
-                predictions are computed here: one refit per training sample).
+            calibration: ``"none"``, ``"temperature"`` or ``"tempering"`` (then the
+                leave-one-out predictions are computed here: one refit per training
+                sample), or ``"pool"`` (with ``exponents``).
+            exponents: The ``"pool"`` calibration's exponent per property name.
         """
         check_calibration(calibration)
         probs, ys = [], []
@@ -180,24 +193,25 @@ class ObservationModel:
                 )
         names = resolve_properties(list(classifiers))
         held_out = None
-        if calibration != "none":
+        if calibration not in ("none", "pool"):
             n = int(probs[0].shape[-1])
             held_out = [held_out_probabilities(clf, np.asarray(features[key]),
                                                np.asarray(labels[key]), n)
                         for key, clf in classifiers.items()]
         return cls(names, list(classifiers.values()), probs, ys,
                    None if class_names is None else tuple(class_names), held_out=held_out,
-                   calibration=calibration)
+                   calibration=calibration,
+                   exponents=None if exponents is None else dict(exponents))
 
     @classmethod
     def from_learning(
         cls, result: LearnResult, class_names: Sequence[str] | None = None,
-        calibration: str = "none",
+        calibration: str = "none", exponents: Mapping[str, float] | None = None,
     ) -> ObservationModel:
         """The observation model ATOL learned: its final classifiers and training data."""
         features, labels = result.training_data()
         return cls.from_classifiers(result.classifiers, features, labels, class_names,
-                                    calibration)
+                                    calibration, exponents)
 
     @classmethod
     def fit(
@@ -207,12 +221,14 @@ class ObservationModel:
         labels: Mapping[str, np.ndarray],
         class_names: Sequence[str] | None = None,
         calibration: str = "none",
+        exponents: Mapping[str, float] | None = None,
     ) -> ObservationModel:
         """Fit one classifier per property (hyperparameters estimated) and wrap them.
 
         Args:
             classifier: A ``model/classification`` config node, or a factory.
-            features, labels, class_names, calibration: As :meth:`from_classifiers`; the
+            features, labels, class_names, calibration, exponents: As
+                :meth:`from_classifiers`; the
                 labels are the classes 0..N-1, every class present in every property.
         """
         make = factory(classifier)
@@ -220,7 +236,8 @@ class ObservationModel:
         fitted = {name: fit_classifier(make, np.asarray(features[name], dtype=np.float64),
                                        np.asarray(labels[name]), n)
                   for name in features}
-        return cls.from_classifiers(fitted, features, labels, class_names, calibration)
+        return cls.from_classifiers(fitted, features, labels, class_names, calibration,
+                                    exponents)
 
     def proba(self, k: int, features: np.ndarray) -> torch.Tensor:
         """``p(o | z)`` of property k's classifier for one feature vector, `N`."""
@@ -232,6 +249,9 @@ class ObservationModel:
         calibration; :func:`~tactgp.tasks.calibration.fit_exponent`, cached)."""
         if self.calibration == "none":
             return 1.0
+        if self.calibration == "pool":
+            assert self.exponents is not None
+            return float(self.exponents[self.property_names[k]])
         key = (int(k), bool(prior_correction))
         if key not in self._exponents:
             assert self.held_out is not None
@@ -263,6 +283,7 @@ def target_observation_model(
     target: int | str,
     object_names: Sequence[str] | None = None,
     calibration: str = "none",
+    exponents: Mapping[str, float] | None = None,
 ) -> ObservationModel:
     """Target search's binary observation model (§7.3): target vs non-target per property.
 
@@ -276,7 +297,8 @@ def target_observation_model(
         labels: Per property name, their `M_k` object indices.
         target: The target, an object index or (with ``object_names``) a name.
         object_names: Names of the learned objects, by index.
-        calibration: As :meth:`ObservationModel.from_classifiers`.
+        calibration, exponents: As :meth:`ObservationModel.from_classifiers` (the
+            ``"pool"`` exponents of target search's binary model).
 
     Raises:
         ConfigError: the target is not among the learned objects, naming it.
@@ -295,7 +317,7 @@ def target_observation_model(
     binary = {name: np.where(np.asarray(y) == target, TARGET, NON_TARGET)
               for name, y in labels.items()}
     return ObservationModel.fit(classifier, features, binary, ("non-target", "target"),
-                                calibration)
+                                calibration, exponents)
 
 
 def _check_probability(value: float, name: str) -> float:
