@@ -149,9 +149,9 @@ def fit_pool_exponents(
     if len(objects) < n_objects + extra:
         raise InvalidInputError(f"the table holds {len(objects)} objects; the protocol "
                                 f"draws {n_objects + extra}")
-    rng = np.random.default_rng(seed)
     out: dict[str, dict[str, float]] = {}
     for key in features:
+        rng = np.random.default_rng(seed)  # every feature on the same draws
         X = np.asarray(table[key], dtype=np.float64).reshape(len(labels), -1)
         ok = np.all(np.isfinite(X), axis=1)
         if _FAILED[key] in table:

@@ -174,5 +174,5 @@ def test_bad_calibration_is_refused_by_name():
     X, y = _toy(3)
     node = {"_target_": "tactgp.models.OneVsAllGPC", "_partial_": True}
     with pytest.raises(ConfigError, match="calibration must be one of none, temperature, "
-                                          "tempering, got 'platt'"):
+                                          "tempering, pool, got 'platt'"):
         ObservationModel.fit(node, {"stiffness": X}, {"stiffness": y}, calibration="platt")
