@@ -61,7 +61,6 @@ from tactgp.robot.robot import TactileRobot
 from tactgp.robot.scene import Scene, generate_scene
 from tactgp.tasks.acting import DESCRIPTORS, estimates_from_report, robot_sampler
 from tactgp.tasks.calibration import check_calibration
-from tactgp.tasks.pool_calibration import pool_exponents
 from tactgp.tasks.from_config import (
     exploration_settings,
     explore_scene,
@@ -73,6 +72,7 @@ from tactgp.tasks.from_config import (
 )
 from tactgp.tasks.learn import LearnResult, learn_objects, resolve_properties
 from tactgp.tasks.pieces import join_pieces
+from tactgp.tasks.pool_calibration import pool_exponents
 from tactgp.tasks.recognise import (
     ObservationModel,
     discriminate,

@@ -190,7 +190,7 @@ def fit_pool_exponents(
             "beta_paper": round(fit_exponent(P, Y, None), 4),
             "accuracy": round(float((P.argmax(dim=1) == Y).double().mean()), 4),
             "mean_top": round(float(P.max(dim=1).values.mean()), 4),
-            "n": int(len(Y)),
+            "n": len(Y),
         }
     return out
 

@@ -135,7 +135,7 @@ def test_settings_the_exponents_were_not_fitted_for_are_refused(overrides, messa
 
 
 def test_a_missing_file_names_how_to_make_it(tmp_path):
-    with pytest.raises(ConfigError, match="python -m tactgp.tasks.pool_calibration"):
+    with pytest.raises(ConfigError, match=r"python -m tactgp\.tasks\.pool_calibration"):
         pool_exponents(OVA, "extended", 0.9, True, path=tmp_path / "none.yaml")
 
 
