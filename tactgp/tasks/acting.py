@@ -148,7 +148,9 @@ def act_or_relocalise(robot: TactileRobot, estimates: list[ObjectEstimate], i: i
     dropped). An object the close descent served is added to ``close``, and its later
     actions descend close at once. With ``around``, a side touch that fails, or an action
     that fails again on the touched box, is followed by touches all around the object
-    (:func:`relocalise_around`) and one last try on that box. E2 acts on one object this way
+    (:func:`relocalise_around`) and one last try on that box. On a touched box (side or
+    all around) a descent stopped on the way down is tried once more with ``close_act``
+    (:func:`_act_touched`). E2 acts on one object this way
     (:mod:`tactgp.experiments.e2_record`), the chain on each of its objects.
 
     Raises:
@@ -188,7 +190,8 @@ def act_or_relocalise(robot: TactileRobot, estimates: list[ObjectEstimate], i: i
                     raise
                 # the neighbour the finger met may be a piece of this object's own
                 return _act_around(robot, estimates, i, prop, act,
-                                   str(exc).removeprefix(f"{prop} on object {i}: "))
+                                   str(exc).removeprefix(f"{prop} on object {i}: "),
+                                   close_act, close)
             if act is close_act and close is not None:
                 close.add(i)
             return out
@@ -198,7 +201,7 @@ def act_or_relocalise(robot: TactileRobot, estimates: list[ObjectEstimate], i: i
         _adopt(estimates, i, est, f"{prop} on object {i}: {first}; the faces touched "
                                   "there lie in")
         touched = True
-        return act(est, prop)
+        return _act_touched(act, close_act, close, i, est, prop)
     except ActionFailedError:
         raise
     except RobotError as exc:
@@ -208,7 +211,8 @@ def act_or_relocalise(robot: TactileRobot, estimates: list[ObjectEstimate], i: i
                 f"{prop} on object {i}: {first}; re-localising it by touch failed too: {exc}"
             ) from exc
         stage = "re-localised by a side touch" if touched else "the side touch failed"
-        return _act_around(robot, estimates, i, prop, act, f"{first}; {stage}: {exc}")
+        return _act_around(robot, estimates, i, prop, act, f"{first}; {stage}: {exc}",
+                           close_act, close)
 
 
 def relocalise_around(robot: TactileRobot, estimates: Sequence[ObjectEstimate], i: int
@@ -256,10 +260,31 @@ def relocalise_around(robot: TactileRobot, estimates: Sequence[ObjectEstimate], 
     return ObjectEstimate(centre=centre, size=size, yaw=float(fit.yaw))
 
 
+def _act_touched(act: Act, close_act: Act | None, close: set[int] | None, i: int,
+                 est: ObjectEstimate, prop: str) -> tuple[np.ndarray, object]:
+    """``act`` on a box whose faces were just touched; a descent stopped on the way down
+    is then tried once more with ``close_act`` (when given, and not ``act`` already).
+
+    Why: the touched faces are where the object is, so what stops a finger beside them is
+    something in the gap (a neighbour whose own box may be too far off to be recognised
+    as the finger's obstacle); descending closer to the touched faces is the way down
+    there."""
+    try:
+        return act(est, prop)
+    except ApproachBlockedError:
+        if close_act is None or act is close_act:
+            raise
+    out = close_act(est, prop)
+    if close is not None:
+        close.add(i)
+    return out
+
+
 def _act_around(robot: TactileRobot, estimates: list[ObjectEstimate], i: int, prop: str,
-                act: Act, why: str) -> tuple[np.ndarray, object]:
+                act: Act, why: str, close_act: Act | None = None,
+                close: set[int] | None = None) -> tuple[np.ndarray, object]:
     """The last resort of :func:`act_or_relocalise`: re-localise object ``i`` by touching
-    all around it and act once more on that box."""
+    all around it and act once more on that box (:func:`_act_touched`)."""
     try:
         est = relocalise_around(robot, estimates, i)
     except RobotError as exc:
@@ -268,7 +293,7 @@ def _act_around(robot: TactileRobot, estimates: list[ObjectEstimate], i: int, pr
     _adopt(estimates, i, est, f"{prop} on object {i}: {why}; touched all around, its "
                               "centre lies in")
     try:
-        return act(est, prop)
+        return _act_touched(act, close_act, close, i, est, prop)
     except RobotError as exc:
         raise ActionFailedError(f"{prop} on object {i}, re-localised by touching all "
                                 f"around it ({est.size[0] * 1e3:.0f} x "

@@ -213,3 +213,34 @@ def test_two_objects_touched_as_one_are_refused():
                          size=np.array([0.12, 0.05, 0.07]), yaw=0.0)
     with pytest.raises(RobotError, match=r"no one object's box .* 1 probe path\(s\) cross"):
         acting.relocalise_around(_Two(), [est], 0)
+
+
+def test_a_descent_stopped_beside_a_touched_box_is_tried_closer():
+    """Report seed 0's kind: the finger is stopped by a neighbour whose own box lies too
+    far off to be recognised as the obstacle; after the box is touched all around, the
+    default descent is stopped again, and the closer one is tried on the touched box."""
+    true_centre = np.array([0.3, 0.5])
+    bad = ObjectEstimate(centre=np.array([0.3, 0.515, 0.035]),
+                         size=np.array([0.12, 0.03, 0.07]), yaw=0.0)
+    calls = []
+
+    def act(est, prop):
+        calls.append("default")
+        raise ApproachBlockedError("B", np.array([0.3, 0.555, 0.07]), 1.0)
+
+    def close_act(est, prop):
+        calls.append("close")
+        if np.linalg.norm(np.asarray(est.centre[:2]) - true_centre) > 0.003:
+            raise ApproachBlockedError("B", np.array([0.3, 0.555, 0.07]), 1.0)
+        return np.array([2.0]), None
+
+    with pytest.raises(ActionFailedError, match="re-localised by touching all around it"):
+        acting.act_or_relocalise(_TouchStub(), [bad], 0, "stiffness", act, around=True)
+    calls.clear()
+    close: set[int] = set()
+    estimates = [bad]
+    x, _ = acting.act_or_relocalise(_TouchStub(), estimates, 0, "stiffness", act,
+                                    close_act=close_act, close=close, around=True)
+    assert x[0] == 2.0 and close == {0}
+    assert calls == ["default", "default", "close"]   # the first, the touched box twice
+    assert np.linalg.norm(estimates[0].centre[:2] - true_centre) < 1e-3
