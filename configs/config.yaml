@@ -125,12 +125,17 @@ recognise:
   layout_seed: null     # the re-arranged layout of the same objects; null: 1000 + seed
   threshold: 0.9        # discrimination: stop at MAP > threshold ...
   max_actions: 7        # ... or after this many actions (also target search's limit)
-  prior_correction: true  # p(z|o) ~ p(o|z) / p_train(o); false: the paper's p(o|z)
+  # false: the paper's likelihood p(z|o) ~ p(o|z); true: p(o|z) / p_train(o) (Bayes'
+  # correction for unequal training shares). On E3's pool the paper's predicts other poses
+  # better for every property and both tasks (tactgp/data/pool_exponents.yaml, nll_paper <
+  # nll_corrected): the zero-mean classifier's uninformative output is uniform, not the
+  # shares, so dividing by the shares favours the object learned least.
+  prior_correction: false
   # The likelihood's calibration (tactgp/tasks/calibration.py): pool (one exponent per
   # property, fitted across poses on E3's pool for this classifier: trained on one pose of
   # each of 5 objects, scored on other poses; tactgp/data/pool_exponents.yaml, recomputed
-  # by python -m tactgp.tasks.pool_calibration; discrimination, and target search with
-  # prior_correction false) | tempering (fitted on leave-one-out predictions of the
+  # by python -m tactgp.tasks.pool_calibration; with the corrected update not for target
+  # search) | tempering (fitted on leave-one-out predictions of the
   # training samples, at most 1: the chain learns every object in one pose, so those
   # cannot show how a property holds in another layout) | temperature (the same fit, up to
   # 20; E4 and E5, whose training pool varies the pose) | none (the classifier's output as

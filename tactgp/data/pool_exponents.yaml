@@ -5,7 +5,9 @@ computed: '2026-12-24'
 protocol:
   draws: 200
   n_objects: 5
-  n_train: 3
+  n_train:
+  - 2
+  - 4
   n_test: 3
   seed: 0
   n_unknown: 2
@@ -22,51 +24,67 @@ classifier:
 exponents:
   discriminate:
     stiffness:
-      beta_corrected: 9.5021
-      beta_paper: 9.5021
-      accuracy: 0.998
-      mean_top: 0.489
+      beta_corrected: 8.6688
+      beta_paper: 8.8881
+      nll_corrected: 0.0574
+      nll_paper: 0.0204
+      accuracy: 0.9973
+      mean_top: 0.4839
       n: 3000
     texture_paper:
-      beta_corrected: 4.8198
-      beta_paper: 4.8198
-      accuracy: 0.585
-      mean_top: 0.2693
+      beta_corrected: 2.0824
+      beta_paper: 5.2296
+      nll_corrected: 1.3507
+      nll_paper: 1.126
+      accuracy: 0.5853
+      mean_top: 0.269
       n: 3000
     texture_extended:
-      beta_corrected: 8.2982
-      beta_paper: 8.2982
-      accuracy: 0.666
-      mean_top: 0.2709
+      beta_corrected: 2.5078
+      beta_paper: 7.6255
+      nll_corrected: 1.2608
+      nll_paper: 0.9329
+      accuracy: 0.6563
+      mean_top: 0.2726
       n: 3000
     eta_gamma:
-      beta_corrected: 1.7285
-      beta_paper: 1.7285
-      accuracy: 0.5347
-      mean_top: 0.3529
+      beta_corrected: 1.4634
+      beta_paper: 1.7776
+      nll_corrected: 1.301
+      nll_paper: 1.2407
+      accuracy: 0.5433
+      mean_top: 0.3599
       n: 3000
   target_search:
     stiffness:
-      beta_corrected: 0.1897
-      beta_paper: 2.6904
-      accuracy: 0.9517
-      mean_top: 0.7533
+      beta_corrected: 0.112
+      beta_paper: 2.7302
+      nll_corrected: 0.691
+      nll_paper: 0.2275
+      accuracy: 0.9469
+      mean_top: 0.7496
       n: 4200
     texture_paper:
       beta_corrected: 0.05
-      beta_paper: 3.7207
-      accuracy: 0.8648
-      mean_top: 0.595
+      beta_paper: 3.8862
+      nll_corrected: 0.7095
+      nll_paper: 0.4604
+      accuracy: 0.8605
+      mean_top: 0.5998
       n: 4200
     texture_extended:
       beta_corrected: 0.05
-      beta_paper: 5.1828
-      accuracy: 0.8888
-      mean_top: 0.5902
+      beta_paper: 5.3437
+      nll_corrected: 0.7091
+      nll_paper: 0.4138
+      accuracy: 0.8867
+      mean_top: 0.5995
       n: 4200
     eta_gamma:
       beta_corrected: 0.05
-      beta_paper: 1.3266
-      accuracy: 0.8281
-      mean_top: 0.668
+      beta_paper: 1.3771
+      nll_corrected: 0.7043
+      nll_paper: 0.5194
+      accuracy: 0.8188
+      mean_top: 0.6718
       n: 4200

@@ -20,15 +20,18 @@ situation on it, ``draws`` times:
 
 1. draw ``n_objects`` catalogue objects (the demo's 5);
 2. per object, one repetition (one pose) is its training data, repeated ``n_train``
-   times (the chain's samples of one pose are repeats; 3: about the chain's share, 45
-   samples over 5 objects x 3 properties);
+   times (the chain's samples of one pose are repeats), a count drawn per object from
+   2 to 4: the chain's active learning gives its objects unequal shares, and 2-4
+   samples of a property per object are four in five of them (the demo's tuning seeds
+   110-129: stiffness 96 of 99 object-properties, texture 86 of 99, CoM 79 of 99);
 3. fit the classifier (the run's ``model/classification`` config, hyperparameters
    estimated as the chain's learning does) and predict ``n_test`` other repetitions
    (other poses) of each drawn object.
 
 Per feature, one exponent ``beta`` is fitted on all those held-out predictions by
 :func:`~tactgp.tasks.calibration.fit_exponent` (the same objective, prior and bounds as
-the ``temperature`` calibration), for the corrected update and for the paper's. The
+the ``temperature`` calibration), for the corrected update (each draw's own training
+shares) and for the paper's. The
 result is stored in :data:`POOL_EXPONENTS_FILE` with its provenance (the pool file's
 SHA-256, the protocol, the classifier config); ``python -m tactgp.tasks.pool_calibration``
 recomputes it. The chain's ``recognise.calibration: pool`` reads it
@@ -95,7 +98,7 @@ def fit_pool_exponents(
     features: Sequence[str] = tuple(FEATURE_KEYS),
     draws: int = 200,
     n_objects: int = 5,
-    n_train: int = 3,
+    n_train: int | tuple[int, int] = (2, 4),
     n_test: int = 3,
     seed: int = 0,
     task: str = "discriminate",
@@ -108,7 +111,9 @@ def fit_pool_exponents(
             feature keys, optionally the ``*_failed`` flags), as a mapping of arrays.
         classifier: a ``model/classification`` config node.
         features: the table keys to fit (of :data:`FEATURE_KEYS`).
-        draws, n_objects, n_train, n_test: the protocol; seed: its random draws.
+        draws, n_objects, n_test: the protocol; n_train: each learned object's training
+            count, fixed or a range ``(lo, hi)`` (inclusive) drawn from per object;
+            seed: the random draws.
         task: ``"discriminate"`` (classes: the drawn objects) or ``"target_search"``
             (target search's binary model: the first drawn object the target, class
             :data:`~tactgp.tasks.recognise.TARGET`, the others non-targets; ``n_unknown``
@@ -117,8 +122,10 @@ def fit_pool_exponents(
 
     Returns:
         Per feature key: ``beta_corrected`` and ``beta_paper`` (the exponents of the two
-        updates), ``accuracy`` (how often the held-out pose's top class was right),
-        ``mean_top`` (its mean top probability) and ``n`` (held-out predictions).
+        updates), ``nll_corrected`` and ``nll_paper`` (:func:`_mean_nll` at them: which
+        update predicts the other poses better), ``accuracy`` (how often the held-out
+        pose's top class was right), ``mean_top`` (its mean top probability) and ``n``
+        (held-out predictions).
 
     Raises:
         ConfigError: a bad protocol value or feature key, naming it.
@@ -127,9 +134,14 @@ def fit_pool_exponents(
     from tactgp.tasks.calibration import fit_exponent
     from tactgp.tasks.recognise import NON_TARGET, TARGET, ObservationModel
 
-    draws, n_objects, n_train, n_test = (
+    draws, n_objects, n_test = (
         _positive_int(v, n) for v, n in ((draws, "draws"), (n_objects, "n_objects"),
-                                         (n_train, "n_train"), (n_test, "n_test")))
+                                         (n_test, "n_test")))
+    lo, hi = (n_train, n_train) if not isinstance(n_train, (tuple, list)) else (
+        tuple(n_train) if len(n_train) == 2 else (None, None))
+    lo, hi = _positive_int(lo, "n_train"), _positive_int(hi, "n_train")
+    if lo > hi:
+        raise ConfigError(f"n_train's range must be (lo, hi) with lo <= hi, got {n_train!r}")
     if n_objects < 2:
         raise ConfigError(f"n_objects must be at least 2, got {n_objects}")
     if task not in ("discriminate", "target_search"):
@@ -161,7 +173,7 @@ def fit_pool_exponents(
         if len(usable) < n_objects + extra:
             raise InvalidInputError(f"{key}: {len(usable)} objects have two repetitions "
                                     f"or more; the protocol draws {n_objects + extra}")
-        probs, truth = [], []
+        probs, truth, shares = [], [], []
         for _ in range(draws):
             chosen = rng.choice(usable, n_objects + extra, replace=False)
             F, L, T, TL = [], [], [], []
@@ -170,8 +182,9 @@ def fit_pool_exponents(
                 rows = rows_of[o]
                 a = int(rng.choice(rows))
                 if c < n_objects:  # learned: one pose trained on, others predicted
-                    F += [X[a]] * n_train
-                    L += [label] * n_train
+                    k = int(rng.integers(lo, hi + 1))
+                    F += [X[a]] * k
+                    L += [label] * k
                     rows = rows[rows != a]
                 for b in rng.choice(rows, min(n_test, len(rows)), replace=False):
                     T.append(X[b])
@@ -181,18 +194,33 @@ def fit_pool_exponents(
                                          {prop: np.asarray(L)})
             probs += [model.proba(0, t) for t in T]
             truth += TL
+            shares += [model.train_prior[0]] * len(T)
         P = torch.stack(probs)
         Y = torch.as_tensor(truth, dtype=torch.long)
-        prior = (torch.tensor([1 - 1 / n_objects, 1 / n_objects], dtype=torch.float64)
-                 if binary else torch.full((n_objects,), 1 / n_objects, dtype=torch.float64))
+        # the corrected update's likelihood p / p_train with each draw's own shares; as a
+        # row-normalised output it gives fit_exponent the same log-ratios up to a
+        # constant per row, which the one-step softmax ignores
+        ratio = P / torch.stack(shares)
+        ratio = ratio / ratio.sum(dim=1, keepdim=True)
+        b_corr, b_paper = fit_exponent(ratio, Y, None), fit_exponent(P, Y, None)
         out[key] = {
-            "beta_corrected": round(fit_exponent(P, Y, prior), 4),
-            "beta_paper": round(fit_exponent(P, Y, None), 4),
+            "beta_corrected": round(b_corr, 4),
+            "beta_paper": round(b_paper, 4),
+            "nll_corrected": round(_mean_nll(ratio, Y, b_corr), 4),
+            "nll_paper": round(_mean_nll(P, Y, b_paper), 4),
             "accuracy": round(float((P.argmax(dim=1) == Y).double().mean()), 4),
             "mean_top": round(float(P.max(dim=1).values.mean()), 4),
             "n": len(Y),
         }
     return out
+
+
+def _mean_nll(probs: torch.Tensor, labels: torch.Tensor, beta: float) -> float:
+    """The mean negative log probability of the true class in the one-step belief from a
+    uniform prior, ``softmax(beta log probs)``: how well the tempered likelihood predicts
+    the other poses (lower is better; log N for a flat one)."""
+    z = beta * torch.log(torch.clamp(probs, min=1e-300))
+    return float(-torch.log_softmax(z, dim=1)[torch.arange(len(labels)), labels].mean())
 
 
 def _plain(cfg: DictConfig | dict) -> dict[str, Any]:
@@ -268,7 +296,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     classifier = OmegaConf.load(Path(config_dir()) / "model" / "classification" / "ova.yaml")
     with np.load(args.pool, allow_pickle=False) as data:
         table = {k: data[k] for k in data.files}
-    protocol = {"draws": args.draws, "n_objects": 5, "n_train": 3, "n_test": 3,
+    protocol = {"draws": args.draws, "n_objects": 5, "n_train": [2, 4], "n_test": 3,
                 "seed": args.seed, "n_unknown": 2}
     exponents: dict[str, dict[str, Any]] = {}
     for task in ("discriminate", "target_search"):

@@ -49,7 +49,8 @@ def test_a_feature_that_holds_between_poses_sharpens_and_noise_flattens():
     assert eta["accuracy"] < 0.4
     assert eta["beta_corrected"] < 0.6
     # with the uniform training shares of the protocol the two updates agree
-    assert s["beta_paper"] == pytest.approx(s["beta_corrected"], rel=1e-3)
+    # the two updates' exponents, each with its own held-out fit
+    assert s["beta_paper"] > 3.0 and s["nll_paper"] < 0.1
 
 
 def test_the_protocol_is_seeded_and_leaves_failed_rows_out():
@@ -75,6 +76,7 @@ def test_target_search_protocol_predicts_unknown_objects_as_non_targets():
     ({"draws": 0}, "draws must be a positive integer, got 0"),
     ({"n_objects": 1}, "n_objects must be at least 2, got 1"),
     ({"n_train": 2.5}, "n_train must be a positive integer, got 2.5"),
+    ({"n_train": (4, 2)}, r"n_train's range must be \(lo, hi\) with lo <= hi"),
     ({"task": "find"}, "task must be discriminate or target_search, got 'find'"),
     ({"n_unknown": -1, "task": "target_search"}, "n_unknown must be a non-negative"),
     ({"features": ["weight"]}, "feature 'weight' is not one of"),
@@ -99,7 +101,8 @@ def test_stored_exponents_are_what_the_pool_gives():
     for key in ("stiffness", "eta_gamma"):
         want = stored["exponents"]["discriminate"][key]
         # the GP fits may differ in the last digits between BLAS builds and threads
-        assert out[key]["beta_corrected"] == pytest.approx(want["beta_corrected"], rel=0.05)
+        for b in ("beta_corrected", "beta_paper"):
+            assert out[key][b] == pytest.approx(want[b], rel=0.05)
         assert out[key]["accuracy"] == pytest.approx(want["accuracy"], abs=0.01)
     # what the pool says: S holds between poses, eta much less
     assert want["accuracy"] < 0.7 < out["stiffness"]["accuracy"]
@@ -108,26 +111,29 @@ def test_stored_exponents_are_what_the_pool_gives():
 def test_the_chain_reads_the_stored_exponents_for_its_settings():
     stored = yaml.safe_load(POOL_EXPONENTS_FILE.read_text())["exponents"]
     cfg = compose_config([])
-    assert cfg.recognise.calibration == "pool"
+    assert cfg.recognise.calibration == "pool" and not cfg.recognise.prior_correction
     d = stored["discriminate"]
-    assert pool_exponents_of(cfg) == {"stiffness": d["stiffness"]["beta_corrected"],
-                                      "texture": d["texture_extended"]["beta_corrected"],
-                                      "com": d["eta_gamma"]["beta_corrected"]}
-    paper = pool_exponents_of(compose_config(["learn.texture_descriptor=paper",
-                                              "recognise.prior_correction=false"]))
-    assert paper["texture"] == d["texture_paper"]["beta_paper"]
+    assert pool_exponents_of(cfg) == {"stiffness": d["stiffness"]["beta_paper"],
+                                      "texture": d["texture_extended"]["beta_paper"],
+                                      "com": d["eta_gamma"]["beta_paper"]}
+    corrected = pool_exponents_of(compose_config(["learn.texture_descriptor=paper",
+                                                  "recognise.prior_correction=true"]))
+    assert corrected["texture"] == d["texture_paper"]["beta_corrected"]
     t = stored["target_search"]
-    search = pool_exponents_of(compose_config(["recognise.task=target_search",
-                                               "recognise.prior_correction=false"]))
+    search = pool_exponents_of(compose_config(["recognise.task=target_search"]))
     assert search["com"] == t["eta_gamma"]["beta_paper"]
+    # the default update is the one that predicts the pool's other poses better
+    for task in ("discriminate", "target_search"):
+        for key, row in stored[task].items():
+            assert row["nll_paper"] < row["nll_corrected"], (task, key)
 
 
 @pytest.mark.parametrize("overrides, message", [
     (["model/classification=dirichlet"], "was fitted for the classifier"),
     (["model.classification.fine_outputscales=[0.0]"], "was fitted for the classifier"),
     (["learn.com_gamma=0.8"], "fitted on eta at com_gamma 0.9, got learn.com_gamma 0.8"),
-    (["recognise.task=target_search"], "choose recognise.calibration=tempering or "
-                                       "recognise.prior_correction=false"),
+    (["recognise.task=target_search", "recognise.prior_correction=true"],
+     "choose recognise.calibration=tempering or recognise.prior_correction=false"),
 ])
 def test_settings_the_exponents_were_not_fitted_for_are_refused(overrides, message):
     with pytest.raises(ConfigError, match=message):
