@@ -216,8 +216,10 @@ class AroundTouchOptions:
 
     Attributes:
         directions: how many probes, evenly spaced in bearing around the estimated
-            centre. 12 (30 degrees apart) put at least two on every face of a 120 x 50 mm
-            block, the catalogue's smallest footprint.
+            centre, the first along the estimated yaw. 12 (30 degrees apart) put at least
+            two on every face of a 120 x 50 mm block, the catalogue's smallest footprint,
+            and two run along the estimated axis onto the end faces, which a bar's far
+            ends (40 mm wide, 110 mm out) offer only +-10 degrees of bearing.
         clearance: how far beyond the estimate's half-diagonal the first start lies (m).
         min_radius: the least distance of a start from the centre (m): a fragment's box
             is small, and the object it belongs to reaches beyond it.
@@ -265,10 +267,11 @@ class AroundTouch:
 
 def touch_around(world: World, sensor: SensorModel, estimate: ObjectEstimate,
                  options: AroundTouchOptions | None = None) -> AroundTouch:
-    """Probe towards the estimated centre from evenly spaced bearings all around it with
-    finger A in the probing posture: the re-localisation of last resort, when a side touch
-    found no faces where the box put them (a box fitted to a few contacts of one face, an
-    object the exploration saw from one side only). Each probe starts outside the
+    """Probe towards the estimated centre from evenly spaced bearings all around it (the
+    first along the estimated yaw) with finger A in the probing posture: the
+    re-localisation of last resort, when a side touch found no faces where the box put
+    them (a box fitted to a few contacts of one face, an object the exploration saw from
+    one side only). Each probe starts outside the
     estimate (further out where that start intersects something) at half the estimated
     height and goes at most ``overshoot`` past the centre; its first contact, if finger A
     made it, is a point on whatever stands nearest on that bearing: the object, or a
@@ -284,7 +287,7 @@ def touch_around(world: World, sensor: SensorModel, estimate: ObjectEstimate,
     z = world.workspace.lower[2] + o.height_fraction * float(size[2])
     contacts, dirs, objects, probes = [], [], [], []
     for k in range(o.directions):
-        bearing = 2 * np.pi * k / o.directions
+        bearing = float(estimate.yaw) + 2 * np.pi * k / o.directions
         out = np.array([np.cos(bearing), np.sin(bearing), 0.0])
         res = None
         for r in (radius, *(radius + f for f in o.further)):

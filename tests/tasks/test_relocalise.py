@@ -244,3 +244,17 @@ def test_a_descent_stopped_beside_a_touched_box_is_tried_closer():
     assert x[0] == 2.0 and close == {0}
     assert calls == ["default", "default", "close"]   # the first, the touched box twice
     assert np.linalg.norm(estimates[0].centre[:2] - true_centre) < 1e-3
+
+
+def test_touches_all_around_reach_a_long_bars_ends_along_its_axis():
+    """A 220 x 40 mm bar boxed 53 mm long: two of the bearings run along the estimated
+    axis onto its end faces (with bearings from the world's +x instead, this bar at yaw
+    0.3 came out 208 mm long and 3 mm off: no probe met either end face square on)."""
+    robot = TactileRobot(Scene([PlacedObject("plastic_bar_fine", (0.32, 0.5), 0.3)]), seed=0)
+    true = robot.true_estimate("plastic_bar_fine")
+    short = ObjectEstimate(centre=true.centre + np.array([0.01, 0.0, 0.0]),
+                           size=np.array([0.053, 0.04, true.size[2]]), yaw=true.yaw + 0.05)
+    box = acting.relocalise_around(robot, [short], 0)
+    assert box.size[:2] == pytest.approx([0.220, 0.040], abs=0.002)
+    assert np.linalg.norm(box.centre[:2] - true.centre[:2]) < 0.002
+    assert abs(box.yaw - true.yaw) < np.radians(1.0)
