@@ -128,6 +128,10 @@ def _one_line_error(capsys, argv: list[str]) -> str:
     (["robot.join_pieces=maybe"], r"robot.join_pieces must be true or false, got 'maybe'"),
     (["recognise.layout_seed=-3"],
      r"recognise.layout_seed must be a non-negative integer or null .*got -3"),
+    (["learn.com_gamma=abc"], r"learn.com_gamma must be a number in \[-1, 1\].*got 'abc'"),
+    (["learn.com_gamma=0.8"],
+     r"recognise.calibration 'pool' was fitted on eta at com_gamma 0.9, got learn.com_gamma"),
+    (["recognise.calibration=platt"], r"calibration must be one of none, temperature"),
     (["localisation.method=kmeans"],
      r"localisation.method must be 'tactile' or 'paper', got 'kmeans'"),
 ])

@@ -133,6 +133,10 @@ def check_chain_config(cfg: DictConfig, n_objects: int | None = None) -> None:
     if cfg.learn.texture_descriptor not in DESCRIPTORS:
         raise ConfigError(f"learn.texture_descriptor must be one of {DESCRIPTORS}, "
                           f"got {cfg.learn.texture_descriptor!r}")
+    g = cfg.learn.com_gamma
+    if isinstance(g, bool) or not isinstance(g, (int, float)) or not -1 <= g <= 1:
+        raise ConfigError(f"learn.com_gamma must be a number in [-1, 1] (a correlation "
+                          f"threshold), got {g!r}")
     check_calibration(rc.get("calibration", "none"))
     if rc.get("calibration", "none") == "pool":
         pool_exponents_of(cfg)
