@@ -81,6 +81,11 @@ def test_demo_runs_the_whole_chain(tmp_path, capsys) -> None:
         if r["decision"]:
             assert 1 <= int(r["steps"]) <= 3
             assert set(r["actions"].split()) <= {"stiffness", "texture"}
+    for r in summary["decisions"]:
+        if r.get("steps"):   # what recognition saw and believed, step by step
+            assert [o["property"] for o in r["observations"]] == r["actions"].split()
+            assert len(r["beliefs"]) == r["steps"] + 1
+            assert max(r["beliefs"][-1]) == pytest.approx(r["belief"], abs=1e-4)
     scored = [r for r in summary["decisions"] if r["true_object"]]
     assert summary["accuracy"] == pytest.approx(
         sum(r["correct"] for r in scored) / len(scored))

@@ -32,7 +32,8 @@ Choices where the method is silent (written here as docs/method.md asks):
 Files (``run_dir``): ``learn/`` and ``recognise/`` each hold the exploration's files
 (:func:`tactgp.tasks.from_config.explore_scene`) and a Rerun recording ``run.rrd``;
 ``learning.json`` (the samples, entropies, failed objects), ``decisions.csv`` and
-``summary.json``.
+``summary.json`` (its ``decisions`` also hold each object's recognition: every action's
+``observations``, property and features, and the ``beliefs`` before and after each).
 """
 
 from __future__ import annotations
@@ -443,12 +444,17 @@ def _recognise(cfg, robot, estimates, report, scene, learning, learned, unknown,
 
     act = _config_sampler(cfg, robot, estimates, on_sample)
 
+    observed: dict[int, list[dict]] = {}   # per object: each action's features
+
     def sample(i: int, prop: str) -> np.ndarray:
         try:
-            return act(i, prop)
+            x = act(i, prop)
         except ActionFailedError as exc:
             _log(show, f"      {prop:<9} on object {i} failed: {exc}")
             raise
+        observed.setdefault(i, []).append(
+            {"property": prop, "features": np.asarray(x, dtype=float).round(6).tolist()})
+        return x
 
     what = ("discriminating" if target is None
             else f"searching for the target {learned[target]!r}")
@@ -492,6 +498,9 @@ def _recognise(cfg, robot, estimates, report, scene, learning, learned, unknown,
             row.update(decision=None, steps=0, actions="", belief=float("nan"),
                        stopped_by=f"robot error: {exc}", correct=False)
             trace = None
+        row["observations"] = observed.get(j, [])
+        if trace is not None:
+            row["beliefs"] = np.asarray(trace, dtype=float).round(4).tolist()
         if logger is not None and trace is not None:
             classes = list(learned) if target is None else ["non-target", "target"]
             logger.log_beliefs(f"object_{j}", trace, classes, out.actions)
