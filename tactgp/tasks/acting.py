@@ -70,6 +70,12 @@ CLOSE_CLEARANCE = 0.004
 #: object's box (m) is taken for that neighbour's: a box the localisation got right lies
 #: within a few millimetres of its faces (set, not tuned).
 AROUND_NEIGHBOUR_MARGIN = 0.010
+#: A box narrower than this (m) is not taken for a neighbour by :func:`relocalise_around`:
+#: the catalogue's narrowest object is 40 mm wide, and a box of half that is a face seen
+#: edge-on, a fragment of some object, possibly of the one being touched (tuning seed
+#: 128: a 180 x 70 mm box localised as two 1-7 mm slivers at its ends; the touches on the
+#: far end were taken for the other sliver's and the fit came out 70 x 40 mm).
+MIN_NEIGHBOUR_WIDTH = 0.020
 #: The fewest touches on the object itself that :func:`relocalise_around` fits a box to:
 #: two per face of the four, less two for faces a neighbour hides (set, not tuned).
 MIN_AROUND_TOUCHES = 6
@@ -83,13 +89,13 @@ def _as_estimate(refined: ObjectEstimate | dict) -> ObjectEstimate:
     return ObjectEstimate.from_dict(refined) if isinstance(refined, dict) else refined
 
 
-def _other_box(xy: np.ndarray, estimates: Sequence[ObjectEstimate], i: int,
+def _other_box(xy: np.ndarray, estimates: Sequence[ObjectEstimate | None], i: int,
                margin: float = 0.0) -> int | None:
-    """The index of an estimate other than ``i`` whose box, grown by ``margin`` (m),
-    holds the point ``xy``, if any."""
+    """The index of an estimate other than ``i`` (None entries skipped) whose box, grown
+    by ``margin`` (m), holds the point ``xy``, if any."""
     p = np.asarray(xy, dtype=float)[:2]
     for j, box in enumerate(estimates):
-        if j == i:
+        if j == i or box is None:
             continue
         u = np.array([math.cos(box.yaw), math.sin(box.yaw)])
         d = p - np.asarray(box.centre[:2], dtype=float)
@@ -219,9 +225,10 @@ def relocalise_around(robot: TactileRobot, estimates: Sequence[ObjectEstimate], 
                       ) -> ObjectEstimate:
     """Object ``i``'s box from touches all around it (:meth:`TactileRobot.touch_around`):
     the touches that lie within :data:`AROUND_NEIGHBOUR_MARGIN` of another object's box
-    are that neighbour's and left out; the rest give the box by the localisation's own
-    face fit (:func:`tactgp.perception.localisation.tactile.fit_box_faces`, each touch
-    with its probe's direction); height and base are kept. The box must pass the
+    (one at least :data:`MIN_NEIGHBOUR_WIDTH` wide) are that neighbour's and left out;
+    the rest give the box by the localisation's own face fit
+    (:func:`tactgp.perception.localisation.tactile.fit_box_faces`, each touch with its
+    probe's direction); height and base are kept. The box must pass the
     localisation's own test of one object: at least 80 % of the touches on its faces and
     no probe's free path through it (two objects touched as one fail it: a probe goes
     into the gap between them).
@@ -232,8 +239,11 @@ def relocalise_around(robot: TactileRobot, estimates: Sequence[ObjectEstimate], 
     """
     est = estimates[i]
     t = robot.touch_around(est)
+    # the neighbours: other boxes wide enough to be objects (fragments are left out)
+    others = [e if j == i or e.size[1] >= MIN_NEIGHBOUR_WIDTH else None
+              for j, e in enumerate(estimates)]
     keep = [k for k, p in enumerate(t.contacts)
-            if _other_box(p, estimates, i, AROUND_NEIGHBOUR_MARGIN) is None]
+            if _other_box(p, others, i, AROUND_NEIGHBOUR_MARGIN) is None]
     if len(keep) < MIN_AROUND_TOUCHES:
         raise RobotError(f"touch around object {i}: {len(keep)} of {len(t.contacts)} "
                          f"touches off the neighbours' boxes, fewer than "
@@ -402,6 +412,6 @@ def robot_sampler(
 
 
 __all__ = ["AROUND_NEIGHBOUR_MARGIN", "CLOSE_CLEARANCE", "DESCRIPTORS", "GRASP_END_MARGIN",
-           "MIN_AROUND_TOUCHES", "NEIGHBOUR_REACH", "NEIGHBOUR_SHIFTS", "Act",
-           "act_or_relocalise", "estimates_from_report", "relocalise_around",
+           "MIN_AROUND_TOUCHES", "MIN_NEIGHBOUR_WIDTH", "NEIGHBOUR_REACH", "NEIGHBOUR_SHIFTS",
+           "Act", "act_or_relocalise", "estimates_from_report", "relocalise_around",
            "robot_sampler"]

@@ -5,6 +5,7 @@ dropped. Checked against the same press on the true pose."""
 
 from __future__ import annotations
 
+from dataclasses import replace
 from types import SimpleNamespace
 
 import numpy as np
@@ -258,3 +259,22 @@ def test_touches_all_around_reach_a_long_bars_ends_along_its_axis():
     assert box.size[:2] == pytest.approx([0.220, 0.040], abs=0.002)
     assert np.linalg.norm(box.centre[:2] - true.centre[:2]) < 0.002
     assert abs(box.yaw - true.yaw) < np.radians(1.0)
+
+
+def test_touches_beside_a_sliver_box_are_kept_for_the_object():
+    """Tuning seed 128's kind: the object's far end was localised as a 1.4 mm sliver. The
+    touches on that end lie in the sliver's box, which is too thin to be an object, so they
+    are the touched object's own and the fit spans the whole 120 x 50 mm box."""
+    est = ObjectEstimate(centre=np.array([0.25, 0.5, 0.035]),
+                         size=np.array([0.03, 0.007, 0.07]), yaw=np.pi / 2)
+    sliver = ObjectEstimate(centre=np.array([0.36, 0.5, 0.035]),
+                            size=np.array([0.05, 0.0014, 0.07]), yaw=np.pi / 2)
+    box = acting.relocalise_around(_TouchStub(), [est, sliver], 0)
+    assert box.size[:2] == pytest.approx([0.12, 0.05], abs=1e-3)
+    assert box.centre[:2] == pytest.approx([0.30, 0.50], abs=1e-3)
+    # a neighbour as wide as an object (30 mm: x 0.345 .. 0.375, 10 mm margin) keeps its
+    # touches: those on that end and at x 0.34 are left out, and the box ends at the long
+    # faces' last touches left (x 0.24 .. 0.32)
+    wide = replace(sliver, size=np.array([0.05, 0.03, 0.07]))
+    short = acting.relocalise_around(_TouchStub(), [est, wide], 0)
+    assert short.size[0] == pytest.approx(0.08, abs=2e-3)
