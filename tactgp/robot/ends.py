@@ -224,7 +224,9 @@ class AroundTouchOptions:
         min_radius: the least distance of a start from the centre (m): a fragment's box
             is small, and the object it belongs to reaches beyond it.
         further: how much further out a start is tried, in turn, when one intersects
-            something (m): the object or a neighbour reaches past it.
+            something (m): the object or a neighbour reaches past it. Up to 250 mm, so
+            that from a box at one end of the catalogue's longest object (260 mm) a start
+            clears its far end (100 + 250 mm out).
         overshoot: how far past the estimated centre a probe goes at most (m).
         height_fraction: the probes' height above the table, as a fraction of the
             estimated height.
@@ -234,7 +236,7 @@ class AroundTouchOptions:
     directions: int = 12
     clearance: float = 0.03
     min_radius: float = 0.10
-    further: tuple[float, ...] = (0.05, 0.10)
+    further: tuple[float, ...] = (0.05, 0.10, 0.15, 0.20, 0.25)
     overshoot: float = 0.03
     height_fraction: float = 0.5
     probe: ProbeConfig = field(default_factory=ProbeConfig)

@@ -221,9 +221,43 @@ def act_or_relocalise(robot: TactileRobot, estimates: list[ObjectEstimate], i: i
                            close_act, close)
 
 
+#: The touches all around are made once more from the box they gave when it turned by
+#: more than this from the estimate they started from (rad) or grew by more than
+#: :data:`AROUND_REPEAT_GROWTH`: probes along a badly turned axis meet the long faces,
+#: not the ends (report seed 9 of 2026-12-24: a 50 x 36 mm box 14 degrees off a 230 mm
+#: bar came out 143 mm long; from that box, the second round reaches the far end).
+AROUND_REPEAT_TURN = math.radians(5.0)
+#: ... or grew in length by more than this (m).
+AROUND_REPEAT_GROWTH = 0.02
+
+
 def relocalise_around(robot: TactileRobot, estimates: Sequence[ObjectEstimate], i: int
                       ) -> ObjectEstimate:
-    """Object ``i``'s box from touches all around it (:meth:`TactileRobot.touch_around`):
+    """Object ``i``'s box from touches all around it (:func:`_around_once`), made once more
+    from that box where it turned or grew much (:data:`AROUND_REPEAT_TURN`,
+    :data:`AROUND_REPEAT_GROWTH`); the second round's box where it passes the test, else
+    the first's.
+
+    Raises:
+        RobotError: as :func:`_around_once`, in the first round.
+    """
+    est = estimates[i]
+    box = _around_once(robot, estimates, i, est)
+    turn = abs((float(box.yaw) - float(est.yaw) + math.pi / 2) % math.pi - math.pi / 2)
+    if turn <= AROUND_REPEAT_TURN and box.size[0] - est.size[0] <= AROUND_REPEAT_GROWTH:
+        return box
+    try:
+        return _around_once(robot, estimates, i, box)
+    except PhysicsDivergenceError:
+        raise
+    except RobotError:
+        return box
+
+
+def _around_once(robot: TactileRobot, estimates: Sequence[ObjectEstimate], i: int,
+                 est: ObjectEstimate) -> ObjectEstimate:
+    """Object ``i``'s box from one round of touches all around ``est``
+    (:meth:`TactileRobot.touch_around`):
     the touches that lie within :data:`AROUND_NEIGHBOUR_MARGIN` of another object's box
     (one at least :data:`MIN_NEIGHBOUR_WIDTH` wide) are that neighbour's and left out;
     the rest give the box by the localisation's own face fit
@@ -237,7 +271,6 @@ def relocalise_around(robot: TactileRobot, estimates: Sequence[ObjectEstimate], 
         RobotError: fewer than :data:`MIN_AROUND_TOUCHES` touches on the object, fewer
             than three of its faces touched, or a box that fails the test.
     """
-    est = estimates[i]
     t = robot.touch_around(est)
     # the neighbours: other boxes wide enough to be objects (fragments are left out)
     others = [e if j == i or e.size[1] >= MIN_NEIGHBOUR_WIDTH else None
@@ -310,11 +343,28 @@ def _act_around(robot: TactileRobot, estimates: list[ObjectEstimate], i: int, pr
                                 f"{est.size[1] * 1e3:.0f} mm): {exc}") from exc
 
 
+#: A re-localised box whose centre lies in another object's box is a piece of that one
+#: unless it is turned from it by more than this (the localisation criterion's yaw
+#: tolerance) and has an axis (length over width above :data:`AXIS_RATIO`): a piece of a
+#: straight box runs along it, a crossing object does not (report seed 5 of 2026-12-24: a
+#: 220 mm bar crossing the end of a neighbour's box that had taken in its contacts).
+PIECE_MAX_TURN = math.radians(15.0)
+#: Length over width above which a box has an axis to compare (a near-square fragment
+#: has none).
+AXIS_RATIO = 1.5
+
+
 def _adopt(estimates: list[ObjectEstimate], i: int, est: ObjectEstimate, why: str) -> None:
     """Make the re-localised ``est`` object ``i``'s estimate, unless its centre lies in
-    another object's box: then it is a piece of that one, and dropped."""
+    another object's box and it runs along that box (:data:`PIECE_MAX_TURN`): then it is a
+    piece of that one, and dropped."""
     other = _other_box(est.centre, estimates, i)
     if other is not None:
+        box = estimates[other]
+        turn = abs((float(est.yaw) - float(box.yaw) + math.pi / 2) % math.pi - math.pi / 2)
+        if turn > PIECE_MAX_TURN and est.size[0] > AXIS_RATIO * est.size[1]:
+            estimates[i] = est
+            return
         raise ActionFailedError(f"{why} object {other}'s box (one object localised as "
                                 f"two): object {i} is dropped")
     estimates[i] = est
