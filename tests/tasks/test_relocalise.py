@@ -278,3 +278,50 @@ def test_touches_beside_a_sliver_box_are_kept_for_the_object():
     wide = replace(sliver, size=np.array([0.05, 0.03, 0.07]))
     short = acting.relocalise_around(_TouchStub(), [est, wide], 0)
     assert short.size[0] == pytest.approx(0.08, abs=2e-3)
+
+
+def test_touches_all_around_are_made_again_from_a_box_that_turned():
+    """Report seed 9's kind: a 50 x 36 mm box at one end of a 230 mm bar, 14 degrees off.
+    The first round's probes along that axis meet the long faces; made again from the box
+    they gave (turned 14 degrees, grown), the second round reaches the far end."""
+    robot = TactileRobot(Scene([PlacedObject("metal_bar", (0.424, 0.335), 3.04)]), seed=0)
+    true = robot.true_estimate("metal_bar")
+    u = np.array([np.cos(true.yaw), np.sin(true.yaw), 0.0])
+    end = ObjectEstimate(centre=true.centre - 0.09 * u, size=np.array([0.05, 0.036,
+                                                                       true.size[2]]),
+                         yaw=true.yaw - np.radians(14.0))
+    calls = []
+    real = robot.touch_around
+
+    def counted(est, *args, **kwargs):
+        calls.append(est)
+        return real(est, *args, **kwargs)
+
+    robot.touch_around = counted
+    box = acting.relocalise_around(robot, [end], 0)
+    assert len(calls) == 2
+    assert box.size[0] == pytest.approx(true.size[0], abs=0.003)
+    assert np.linalg.norm(box.centre[:2] - true.centre[:2]) < 0.003
+    # a box the first round hardly changed is not touched again
+    calls.clear()
+    again = acting.relocalise_around(robot, [box], 0)
+    assert len(calls) == 1 and again.size[0] == pytest.approx(box.size[0], abs=0.002)
+
+
+def test_a_crossing_object_is_adopted_and_a_piece_along_the_box_dropped():
+    """A re-localised box whose centre lies in another object's box: turned 85 degrees
+    from it, with an axis, it is an object crossing that (too long) box and is kept;
+    along it, it is a piece of that object and is dropped."""
+    long_box = ObjectEstimate(centre=np.array([0.40, 0.50, 0.03]),
+                              size=np.array([0.33, 0.043, 0.06]), yaw=0.0)
+    crossing = ObjectEstimate(centre=np.array([0.54, 0.50, 0.03]),
+                              size=np.array([0.22, 0.04, 0.06]), yaw=np.radians(85.0))
+    estimates = [long_box, crossing]
+    acting._adopt(estimates, 1, crossing, "why")
+    assert estimates[1] is crossing
+    piece = replace(crossing, yaw=np.radians(10.0))
+    with pytest.raises(ActionFailedError, match=r"why object 0's box .* object 1 is dropped"):
+        acting._adopt(estimates, 1, piece, "why")
+    square = replace(crossing, size=np.array([0.05, 0.045, 0.06]))   # no axis to compare
+    with pytest.raises(ActionFailedError, match="object 1 is dropped"):
+        acting._adopt(estimates, 1, square, "why")
