@@ -38,6 +38,7 @@ from tactgp.robot.refine import RefineOptions
 from tactgp.robot.robot import TactileRobot
 from tactgp.robot.signals import ObjectEstimate
 from tactgp.tasks.perceive import measure_com, measure_stiffness, measure_texture
+from tactgp.tasks.pieces import MIN_ELONGATION, axis_angle
 
 #: ``learn.texture_descriptor`` values.
 DESCRIPTORS = ("paper", "extended")
@@ -243,7 +244,7 @@ def relocalise_around(robot: TactileRobot, estimates: Sequence[ObjectEstimate], 
     """
     est = estimates[i]
     box = _around_once(robot, estimates, i, est)
-    turn = abs((float(box.yaw) - float(est.yaw) + math.pi / 2) % math.pi - math.pi / 2)
+    turn = axis_angle(float(box.yaw), float(est.yaw))
     if turn <= AROUND_REPEAT_TURN and box.size[0] - est.size[0] <= AROUND_REPEAT_GROWTH:
         return box
     try:
@@ -345,13 +346,11 @@ def _act_around(robot: TactileRobot, estimates: list[ObjectEstimate], i: int, pr
 
 #: A re-localised box whose centre lies in another object's box is a piece of that one
 #: unless it is turned from it by more than this (the localisation criterion's yaw
-#: tolerance) and has an axis (length over width above :data:`AXIS_RATIO`): a piece of a
+#: tolerance) and has an axis (length over width at least
+#: :data:`tactgp.tasks.pieces.MIN_ELONGATION`, as the join of pieces asks): a piece of a
 #: straight box runs along it, a crossing object does not (report seed 5 of 2026-12-24: a
 #: 220 mm bar crossing the end of a neighbour's box that had taken in its contacts).
 PIECE_MAX_TURN = math.radians(15.0)
-#: Length over width above which a box has an axis to compare (a near-square fragment
-#: has none).
-AXIS_RATIO = 1.5
 
 
 def _adopt(estimates: list[ObjectEstimate], i: int, est: ObjectEstimate, why: str) -> None:
@@ -360,9 +359,8 @@ def _adopt(estimates: list[ObjectEstimate], i: int, est: ObjectEstimate, why: st
     piece of that one, and dropped."""
     other = _other_box(est.centre, estimates, i)
     if other is not None:
-        box = estimates[other]
-        turn = abs((float(est.yaw) - float(box.yaw) + math.pi / 2) % math.pi - math.pi / 2)
-        if turn > PIECE_MAX_TURN and est.size[0] > AXIS_RATIO * est.size[1]:
+        turn = axis_angle(float(est.yaw), float(estimates[other].yaw))
+        if turn > PIECE_MAX_TURN and est.size[0] >= MIN_ELONGATION * est.size[1]:
             estimates[i] = est
             return
         raise ActionFailedError(f"{why} object {other}'s box (one object localised as "

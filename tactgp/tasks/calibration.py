@@ -135,6 +135,32 @@ def log_likelihood_ratio(probs: torch.Tensor, prior: torch.Tensor | None) -> tor
                                                                       dtype=torch.float64))
 
 
+def _ratios(probs: torch.Tensor, labels: torch.Tensor, prior: torch.Tensor | None
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """``log L`` at ``beta = 1`` less each row's largest, and the true class's entry."""
+    g = log_likelihood_ratio(probs, prior).numpy()
+    g = g - g.max(axis=1, keepdims=True)
+    lab = np.asarray(labels, dtype=int)
+    return g, g[np.arange(len(lab)), lab]
+
+
+def _one_step_nll(g: np.ndarray, true: np.ndarray, beta: float) -> float:
+    """The summed negative log probability of the true class in
+    ``softmax(beta * g)``, the one-step belief from a uniform prior."""
+    z = beta * g
+    m = z.max(axis=1)
+    return float(np.sum(m + np.log(np.exp(z - m[:, None]).sum(axis=1)) - beta * true))
+
+
+def mean_one_step_nll(probs: torch.Tensor, labels: torch.Tensor,
+                      prior: torch.Tensor | None, beta: float) -> float:
+    """The mean negative log probability of the true class in the one-step belief of the
+    likelihood tempered by ``beta`` (what :func:`fit_exponent` minimises, without its
+    prior): how well it predicts held-out samples; ``log N`` for a flat one."""
+    g, true = _ratios(probs, labels, prior)
+    return _one_step_nll(g, true, beta) / max(len(true), 1)
+
+
 def fit_exponent(probs: torch.Tensor, labels: torch.Tensor, prior: torch.Tensor | None,
                  bounds: tuple[float, float] = EXPONENT_BOUNDS,
                  prior_scale: float | None = EXPONENT_PRIOR_SCALE) -> float:
@@ -154,15 +180,10 @@ def fit_exponent(probs: torch.Tensor, labels: torch.Tensor, prior: torch.Tensor 
 
     if len(labels) == 0:
         return 1.0
-    g = log_likelihood_ratio(probs, prior).numpy()
-    g = g - g.max(axis=1, keepdims=True)
-    lab = np.asarray(labels, dtype=int)
-    true = g[np.arange(len(lab)), lab]
+    g, true = _ratios(probs, labels, prior)
 
     def nll(beta: float) -> float:
-        z = beta * g
-        m = z.max(axis=1)
-        value = float(np.sum(m + np.log(np.exp(z - m[:, None]).sum(axis=1)) - beta * true))
+        value = _one_step_nll(g, true, beta)
         if prior_scale is not None:
             value += math.log(beta) ** 2 / (2 * prior_scale**2)
         return value

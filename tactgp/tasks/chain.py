@@ -439,22 +439,21 @@ def _recognise(cfg, robot, estimates, report, scene, learning, learned, unknown,
     names2 = [o.get("true_object") for o in report["objects"]]
     step = 0
 
+    observed: dict[int, list[dict]] = {}   # per object: each action's features
+
     def on_sample(i, prop, x, seconds):
         _log(show, f"      {prop:<9} on object {i}: {_feature_text(x)}  {seconds:.1f} s")
+        observed.setdefault(i, []).append(
+            {"property": prop, "features": np.asarray(x, dtype=float).round(6).tolist()})
 
     act = _config_sampler(cfg, robot, estimates, on_sample)
 
-    observed: dict[int, list[dict]] = {}   # per object: each action's features
-
     def sample(i: int, prop: str) -> np.ndarray:
         try:
-            x = act(i, prop)
+            return act(i, prop)
         except ActionFailedError as exc:
             _log(show, f"      {prop:<9} on object {i} failed: {exc}")
             raise
-        observed.setdefault(i, []).append(
-            {"property": prop, "features": np.asarray(x, dtype=float).round(6).tolist()})
-        return x
 
     what = ("discriminating" if target is None
             else f"searching for the target {learned[target]!r}")

@@ -72,7 +72,7 @@ class Join:
     widths: tuple[float, float, float]
 
 
-def _axis_angle(a: float, b: float) -> float:
+def axis_angle(a: float, b: float) -> float:
     """The angle between two undirected axes (rad), in [0, pi / 2]."""
     d = (a - b) % math.pi
     return min(d, math.pi - d)
@@ -98,7 +98,7 @@ def candidate(a: ObjectEstimate, b: ObjectEstimate) -> tuple[float, float, float
     for e in (a, b):
         s = np.asarray(e.size, dtype=float)
         elongated = s[0] >= MIN_ELONGATION * max(s[1], 1e-9)
-        if elongated and _axis_angle(e.yaw, theta) > math.radians(MAX_AXIS_DEG):
+        if elongated and axis_angle(e.yaw, theta) > math.radians(MAX_AXIS_DEG):
             return None
     if abs(float(a.size[2]) - float(b.size[2])) > MAX_DH:
         return None
@@ -200,4 +200,4 @@ def join_pieces(robot, estimates: Sequence[ObjectEstimate]
 
 
 __all__ = ["LINE_TOL", "MAX_AXIS_DEG", "MAX_DH", "MAX_GAP", "MAX_LENGTH", "MIN_ELONGATION",
-           "WIDTH_TOL", "Join", "candidate", "join_pieces", "touch_join"]
+           "WIDTH_TOL", "Join", "axis_angle", "candidate", "join_pieces", "touch_join"]

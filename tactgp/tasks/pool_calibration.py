@@ -64,26 +64,15 @@ POOL_EXPONENTS_FILE = Path(__file__).resolve().parent.parent / "data" / "pool_ex
 DEFAULT_POOL = Path("docs/results/e3/pool/features.npz")
 #: The features table's key per chain setting: S, the texture descriptors, CoM eta at
 #: the paper's torque condition (gamma 0.9, the features table's ``eta_gamma``).
-FEATURE_KEYS: dict[str, str] = {
-    "stiffness": "stiffness", "texture_paper": "texture_paper",
-    "texture_extended": "texture_extended", "eta_gamma": "eta_gamma",
-}
 #: The chain's property of each feature key.
 _PROPERTY = {"stiffness": "stiffness", "texture_paper": "texture",
              "texture_extended": "texture", "eta_gamma": "com"}
+FEATURE_KEYS: tuple[str, ...] = tuple(_PROPERTY)
 #: Which failure flag of the table leaves a row out, per feature key.
 _FAILED = {"stiffness": "press_failed", "texture_paper": "slide_failed",
            "texture_extended": "slide_failed", "eta_gamma": "lift_failed"}
 #: The CoM feature's torque condition the pool's ``eta_gamma`` was taken at.
 POOL_COM_GAMMA = 0.9
-
-
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with path.open("rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 def _positive_int(value: object, name: str) -> int:
@@ -95,7 +84,7 @@ def _positive_int(value: object, name: str) -> int:
 def fit_pool_exponents(
     table: Mapping[str, np.ndarray],
     classifier: DictConfig | dict,
-    features: Sequence[str] = tuple(FEATURE_KEYS),
+    features: Sequence[str] = FEATURE_KEYS,
     draws: int = 200,
     n_objects: int = 5,
     n_train: int | tuple[int, int] = (2, 4),
@@ -122,8 +111,9 @@ def fit_pool_exponents(
 
     Returns:
         Per feature key: ``beta_corrected`` and ``beta_paper`` (the exponents of the two
-        updates), ``nll_corrected`` and ``nll_paper`` (:func:`_mean_nll` at them: which
-        update predicts the other poses better), ``accuracy`` (how often the held-out
+        updates), ``nll_corrected`` and ``nll_paper``
+        (:func:`~tactgp.tasks.calibration.mean_one_step_nll` at them: which update
+        predicts the other poses better), ``accuracy`` (how often the held-out
         pose's top class was right), ``mean_top`` (its mean top probability) and ``n``
         (held-out predictions).
 
@@ -131,7 +121,7 @@ def fit_pool_exponents(
         ConfigError: a bad protocol value or feature key, naming it.
         InvalidInputError: a table without enough objects or repetitions.
     """
-    from tactgp.tasks.calibration import fit_exponent
+    from tactgp.tasks.calibration import fit_exponent, mean_one_step_nll
     from tactgp.tasks.recognise import NON_TARGET, TARGET, ObservationModel
 
     draws, n_objects, n_test = (
@@ -206,21 +196,13 @@ def fit_pool_exponents(
         out[key] = {
             "beta_corrected": round(b_corr, 4),
             "beta_paper": round(b_paper, 4),
-            "nll_corrected": round(_mean_nll(ratio, Y, b_corr), 4),
-            "nll_paper": round(_mean_nll(P, Y, b_paper), 4),
+            "nll_corrected": round(mean_one_step_nll(ratio, Y, None, b_corr), 4),
+            "nll_paper": round(mean_one_step_nll(P, Y, None, b_paper), 4),
             "accuracy": round(float((P.argmax(dim=1) == Y).double().mean()), 4),
             "mean_top": round(float(P.max(dim=1).values.mean()), 4),
             "n": len(Y),
         }
     return out
-
-
-def _mean_nll(probs: torch.Tensor, labels: torch.Tensor, beta: float) -> float:
-    """The mean negative log probability of the true class in the one-step belief from a
-    uniform prior, ``softmax(beta log probs)``: how well the tempered likelihood predicts
-    the other poses (lower is better; log N for a flat one)."""
-    z = beta * torch.log(torch.clamp(probs, min=1e-300))
-    return float(-torch.log_softmax(z, dim=1)[torch.arange(len(labels)), labels].mean())
 
 
 def _plain(cfg: DictConfig | dict) -> dict[str, Any]:
@@ -309,7 +291,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     doc = {
         "what": "likelihood exponents of one pose's training against other poses "
                 "(tactgp/tasks/pool_calibration.py)",
-        "pool": str(args.pool), "pool_sha256": _sha256(args.pool),
+        "pool": str(args.pool),
+        "pool_sha256": hashlib.sha256(args.pool.read_bytes()).hexdigest(),
         "computed": datetime.date.today().isoformat(),
         "protocol": protocol, "classifier": _plain(classifier), "exponents": exponents,
     }

@@ -176,3 +176,16 @@ def test_bad_calibration_is_refused_by_name():
     with pytest.raises(ConfigError, match="calibration must be one of none, temperature, "
                                           "tempering, pool, got 'platt'"):
         ObservationModel.fit(node, {"stiffness": X}, {"stiffness": y}, calibration="platt")
+
+
+def test_mean_one_step_nll_by_hand():
+    from tactgp.tasks.calibration import mean_one_step_nll
+
+    probs = torch.tensor([[0.7, 0.2, 0.1], [0.3, 0.3, 0.4]], dtype=torch.float64)
+    labels = torch.tensor([0, 1])
+    prior = torch.tensor([0.5, 0.25, 0.25], dtype=torch.float64)
+    beta = 2.5
+    ref = -np.mean([log_softmax(beta * np.log(probs[i].numpy() / prior.numpy()))[int(y)]
+                    for i, y in enumerate(labels)])
+    assert mean_one_step_nll(probs, labels, prior, beta) == pytest.approx(ref, rel=1e-12)
+    assert mean_one_step_nll(probs, labels, None, 0.0) == pytest.approx(math.log(3))
