@@ -316,3 +316,131 @@ def touch_around(world: World, sensor: SensorModel, estimate: ObjectEstimate,
         raise RobotError(f"touch around {c[:2].round(3).tolist()}: no probe of "
                          f"{o.directions} met anything with finger A")
     return AroundTouch(np.array(contacts), np.array(dirs), objects, probes)
+
+
+@dataclass(frozen=True)
+class GapTouchOptions:
+    """Settings of :func:`touch_gap`.
+
+    Attributes:
+        step: the spacing of the trial starts across the box (m). A start is free only
+            where finger A fits between two objects: 12 mm thick along its motion
+            (:data:`tactgp.robot.gripper.FINGER_THICKNESS`), so in a 20 mm gap (the
+            least the generated layouts leave between footprints) the free starts span
+            about 8 mm, and 4 mm steps put at least one start there.
+        edge: no start nearer the box's faces than this (m): a gap between two objects
+            lies inside the box they were touched as, and the narrowest catalogue object
+            is 40 mm wide.
+        along: where along the gap the faces are touched, as fractions of the box's
+            extent along it from its centre: two points on each face give its direction.
+        overshoot: how far past the box's face a probe goes at most (m).
+        height_fraction: the probes' height above the table, as a fraction of the box's
+            height.
+        probe: the probes' speeds and thresholds.
+    """
+
+    step: float = 0.004
+    edge: float = 0.020
+    along: tuple[float, ...] = (-0.25, 0.25)
+    overshoot: float = 0.01
+    height_fraction: float = 0.5
+    probe: ProbeConfig = field(default_factory=ProbeConfig)
+
+    def __post_init__(self) -> None:
+        _check_touch_options(self, "touch_gap", ("step", "edge", "overshoot"))
+        if not self.along or any(isinstance(f, bool) or not isinstance(f, (int, float))
+                                 or not -0.5 < f < 0.5 for f in self.along):
+            raise ConfigError(f"touch_gap along must be fractions in (-0.5, 0.5), got "
+                              f"{self.along!r}")
+
+
+@dataclass
+class GapTouch:
+    """What :func:`touch_gap` measured.
+
+    Attributes:
+        axis: the gap's direction (horizontal unit 2-vector): the box's length axis for
+            two objects side by side, its width axis for two end to end.
+        across: the unit 2-vector across the gap (the box's other axis).
+        starts: `m x 2` the free starts found, one per position along the gap and way
+            across it at most.
+        contacts: `k x 3` finger A's leading point at each touch's onset (m).
+        directions: `k x 2` each of those probes' motion.
+        objects: per contact the simulation's touched object (for scoring only).
+        probes: every probe's signals.
+    """
+
+    axis: np.ndarray
+    across: np.ndarray
+    starts: np.ndarray
+    contacts: np.ndarray
+    directions: np.ndarray
+    objects: list[str | None]
+    probes: list[ProbeSignals]
+
+
+def touch_gap(world: World, sensor: SensorModel, box: ObjectEstimate, axis: int,
+              options: GapTouchOptions | None = None) -> GapTouch:
+    """Look for a gap through ``box`` along its axis ``axis`` (0: the length, two objects
+    side by side; 1: the width, two objects end to end) and touch the faces on both
+    sides of it: the re-localisation of a box that touches all around gave around two
+    objects.
+
+    At each position along the gap (``along``) and for each way across it, finger A is
+    lowered at starts across the box, from its centre line outwards every ``step`` (the
+    start pose meets something where an object stands there: the next start); from the
+    first free start it probes across the gap that way, for at most the distance to the
+    box's face plus ``overshoot``. Its first contact, if finger A made it, lies on the
+    face across the gap. The finger with its 20 mm dome fits only in gaps wider than
+    about 21 mm; a free start there lies next to the face the probe goes to, and the
+    probe touches it at once.
+
+    Raises:
+        ConfigError: ``axis`` not 0 or 1.
+        RobotError: no free start inside the box (no gap wide enough for the finger).
+    """
+    if axis not in (0, 1) or isinstance(axis, bool):
+        raise ConfigError(f"touch_gap axis must be 0 (the length) or 1 (the width), "
+                          f"got {axis!r}")
+    o = options if options is not None else GapTouchOptions()
+    c = np.asarray(box.centre, dtype=float)
+    size = np.asarray(box.size, dtype=float)
+    u = np.array([np.cos(box.yaw), np.sin(box.yaw), 0.0])
+    n = np.array([-u[1], u[0], 0.0])
+    g, a = (u, n) if axis == 0 else (n, u)
+    ext_g, ext_a = (size[0], size[1]) if axis == 0 else (size[1], size[0])
+    z = world.workspace.lower[2] + o.height_fraction * float(size[2])
+    half = 0.5 * ext_a - o.edge
+    offsets = np.arange(-half, half + 1e-9, o.step) if half > 0 else np.zeros(0)
+    offsets = offsets[np.argsort(np.abs(offsets), kind="stable")]
+    starts, contacts, dirs, objects, probes = [], [], [], [], []
+    for frac in o.along:
+        for sign in (-1.0, 1.0):
+            for y in offsets:
+                start = c + float(frac) * ext_g * g + float(y) * a
+                start[2] = z
+                try:
+                    res = probe_line(world, start, sign * a,
+                                     0.5 * ext_a - sign * float(y) + o.overshoot,
+                                     sensor=sensor, config=o.probe)
+                except PlacementError:
+                    continue   # something stands where the finger would: the next start
+                except PhysicsDivergenceError:
+                    raise
+                except RobotError:   # out of the arm's reach: the next position
+                    break
+                starts.append(start[:2].copy())
+                probes.append(res)
+                if res.contact is not None and res.finger == "A":
+                    contacts.append(np.asarray(res.contact, dtype=float))
+                    dirs.append(sign * a[:2])
+                    objects.append(res.contact_object)
+                break
+    if not starts:
+        raise RobotError(f"touch gap across {c[:2].round(3).tolist()}: finger A fits "
+                         f"nowhere inside the {size[0] * 1e3:.0f} x {size[1] * 1e3:.0f} mm "
+                         f"box along its {'length' if axis == 0 else 'width'}")
+    return GapTouch(axis=g[:2].copy(), across=a[:2].copy(), starts=np.array(starts),
+                    contacts=np.array(contacts).reshape(-1, 3),
+                    directions=np.array(dirs).reshape(-1, 2), objects=objects,
+                    probes=probes)

@@ -48,8 +48,11 @@ from tactgp.robot.ends import (
     AroundTouchOptions,
     EndTouch,
     EndTouchOptions,
+    GapTouch,
+    GapTouchOptions,
     touch_around,
     touch_ends,
+    touch_gap,
     touch_sides,
 )
 from tactgp.robot.geometric_probe import geometric_probe
@@ -305,6 +308,20 @@ class TactileRobot:
         resort): the touches, not a pose; the chain fits the box."""
         result = self._checked(
             "touch_around", lambda: touch_around(self.world, self.sensor, obj, options),
+            lambda r: r.probes[0].events)
+        if self.observer is not None:
+            for p in result.probes:
+                self.observer.log_probe(self.world, p, p.time[0] if len(p.time) else 0.0)
+        return result
+
+    def touch_gap(self, box: ObjectEstimate, axis: int, options: GapTouchOptions | None = None
+                  ) -> GapTouch:
+        """Find a gap through ``box`` along its ``axis`` (0 the length, 1 the width) where
+        finger A fits, and touch the faces on both sides of it
+        (:func:`tactgp.robot.ends.touch_gap`: a box the touches all around gave around two
+        objects); the touches, not a pose."""
+        result = self._checked(
+            "touch_gap", lambda: touch_gap(self.world, self.sensor, box, axis, options),
             lambda r: r.probes[0].events)
         if self.observer is not None:
             for p in result.probes:

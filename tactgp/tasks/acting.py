@@ -30,13 +30,15 @@ from tactgp.perception.localisation.tactile import (
     DEFAULT_FIT_TOLERANCE,
     DEFAULT_FREE_MARGIN,
     DEFAULT_MIN_INLIER_FRACTION,
+    FaceFit,
     fit_box_faces,
     free_space_violations,
 )
 from tactgp.robot.actions.options import LiftOptions, PressOptions, SlideOptions
+from tactgp.robot.gripper import max_opening
 from tactgp.robot.refine import RefineOptions
 from tactgp.robot.robot import TactileRobot
-from tactgp.robot.signals import ObjectEstimate
+from tactgp.robot.signals import ObjectEstimate, ProbeSignals
 from tactgp.tasks.perceive import measure_com, measure_stiffness, measure_texture
 from tactgp.tasks.pieces import MIN_ELONGATION, axis_angle
 
@@ -236,19 +238,21 @@ def relocalise_around(robot: TactileRobot, estimates: Sequence[ObjectEstimate], 
                       ) -> ObjectEstimate:
     """Object ``i``'s box from touches all around it (:func:`_around_once`), made once more
     from that box where it turned or grew much (:data:`AROUND_REPEAT_TURN`,
-    :data:`AROUND_REPEAT_GROWTH`); the second round's box where it passes the test, else
-    the first's.
+    :data:`AROUND_REPEAT_GROWTH`) or came from splitting a box of two objects (its
+    touches were centred on the two, so its own far faces may be untouched); the second
+    round's box where it passes the test, else the first's.
 
     Raises:
         RobotError: as :func:`_around_once`, in the first round.
     """
     est = estimates[i]
-    box = _around_once(robot, estimates, i, est)
+    box, split = _around_once(robot, estimates, i, est)
     turn = axis_angle(float(box.yaw), float(est.yaw))
-    if turn <= AROUND_REPEAT_TURN and box.size[0] - est.size[0] <= AROUND_REPEAT_GROWTH:
+    if (not split and turn <= AROUND_REPEAT_TURN
+            and box.size[0] - est.size[0] <= AROUND_REPEAT_GROWTH):
         return box
     try:
-        return _around_once(robot, estimates, i, box)
+        return _around_once(robot, estimates, i, box)[0]
     except PhysicsDivergenceError:
         raise
     except RobotError:
@@ -256,8 +260,9 @@ def relocalise_around(robot: TactileRobot, estimates: Sequence[ObjectEstimate], 
 
 
 def _around_once(robot: TactileRobot, estimates: Sequence[ObjectEstimate], i: int,
-                 est: ObjectEstimate) -> ObjectEstimate:
-    """Object ``i``'s box from one round of touches all around ``est``
+                 est: ObjectEstimate) -> tuple[ObjectEstimate, bool]:
+    """Object ``i``'s box from one round of touches all around ``est``, and whether it
+    came from a split
     (:meth:`TactileRobot.touch_around`):
     the touches that lie within :data:`AROUND_NEIGHBOUR_MARGIN` of another object's box
     (one at least :data:`MIN_NEIGHBOUR_WIDTH` wide) are that neighbour's and left out;
@@ -266,11 +271,14 @@ def _around_once(robot: TactileRobot, estimates: Sequence[ObjectEstimate], i: in
     probe's direction); height and base are kept. The box must pass the
     localisation's own test of one object: at least 80 % of the touches on its faces and
     no probe's free path through it (two objects touched as one fail it: a probe goes
-    into the gap between them).
+    into the gap between them), and be graspable (:data:`MAX_GRASP_WIDTH`). A box that
+    fails, or one inside which the finger finds a gap, is split at that gap
+    (:func:`_split_around`); a box that passes and cannot be split is kept.
 
     Raises:
         RobotError: fewer than :data:`MIN_AROUND_TOUCHES` touches on the object, fewer
-            than three of its faces touched, or a box that fails the test.
+            than three of its faces touched, or a box that fails the test and cannot be
+            split.
     """
     t = robot.touch_around(est)
     # the neighbours: other boxes wide enough to be objects (fragments are left out)
@@ -290,18 +298,109 @@ def _around_once(robot: TactileRobot, estimates: Sequence[ObjectEstimate], i: in
     # the localisation's own test of one object (tactile.merge_fragments): the touches on
     # its faces, and no probe's free path through it
     inliers = float(np.mean(fit.residuals <= DEFAULT_FIT_TOLERANCE))
-    free = np.array([(p.start, p.start + p.depth * np.asarray(p.direction)) for p in t.probes])
+    free = _free_paths(t.probes)
     crossed = free_space_violations(fit, free, float(pts[:, 2].max()), DEFAULT_FREE_MARGIN)
-    if inliers < DEFAULT_MIN_INLIER_FRACTION or crossed:
-        raise RobotError(
-            f"touch around object {i}: no one object's box explains the touches (the "
-            f"{fit.length * 1e3:.0f} x {fit.width * 1e3:.0f} mm fit holds "
-            f"{inliers:.0%} of them on its faces, and {crossed} probe path(s) cross it)")
+    if inliers >= DEFAULT_MIN_INLIER_FRACTION and not crossed and (
+            fit.width <= MAX_GRASP_WIDTH):
+        # a box that passes may still hold two objects, a gap the test missed between them
+        try:
+            return _split_around(robot, i, est, _box(est, fit), pts, t.directions[keep],
+                                 free, ""), True
+        except PhysicsDivergenceError:
+            raise
+        except RobotError:
+            return _box(est, fit), False
+    why = (f"no one object's box explains the touches (the {fit.length * 1e3:.0f} x "
+           f"{fit.width * 1e3:.0f} mm fit holds {inliers:.0%} of them on its faces, "
+           f"{crossed} probe path(s) cross it"
+           + (f", and it is wider than a grasp closes on, {MAX_GRASP_WIDTH * 1e3:.0f} mm)"
+              if fit.width > MAX_GRASP_WIDTH else ")"))
+    return _split_around(robot, i, est, _box(est, fit), pts, t.directions[keep], free,
+                         why), True
+
+
+#: The widest box a grasp closes on (m): the gripper's opening less the actions' approach
+#: clearance on both sides (140 mm; the catalogue's widest object is 80 mm). A box of
+#: touches all around that is wider holds more than one object.
+MAX_GRASP_WIDTH = max_opening() - 2 * PressOptions().approach_clearance
+
+
+def _free_paths(probes: Sequence[ProbeSignals]) -> np.ndarray:
+    """`m x 2 x 3` each probe's free path: from its start to its contact, or to its end."""
+    return np.array([(p.start, p.start + p.depth * np.asarray(p.direction))
+                     for p in probes]).reshape(-1, 2, 3)
+
+
+def _box(est: ObjectEstimate, fit: FaceFit) -> ObjectEstimate:
+    """``est`` with the fitted rectangle's centre, length, width and yaw."""
     centre = np.asarray(est.centre, dtype=float).copy()
     centre[:2] = fit.centre
     size = np.asarray(est.size, dtype=float).copy()
     size[:2] = (fit.length, fit.width)
     return ObjectEstimate(centre=centre, size=size, yaw=float(fit.yaw))
+
+
+def _split_around(robot: TactileRobot, i: int, est: ObjectEstimate, box: ObjectEstimate,
+                  pts: np.ndarray, dirs: np.ndarray, free: np.ndarray, why: str
+                  ) -> ObjectEstimate:
+    """Object ``i``'s box when the touches all around ``est`` gave ``box``, a box that
+    holds more than one object (``why``; empty when ``box`` passed the test and the
+    split is tried because a gap may lie inside it): two objects side by side or end to
+    end, touched as one.
+
+    A gap through the box, along its length and then along its width, is looked for
+    and the faces across it touched (:meth:`TactileRobot.touch_gap`). The touches all
+    around (``pts``, their probes' motions ``dirs``) are split by the gap's centre line,
+    and each side's box is fitted to its touches and the gap's touch on it, as in
+    :func:`_around_once`. Object ``i``'s is the side where ``est``'s centre lies;
+    its box must pass the same test (:data:`MIN_AROUND_TOUCHES`, three faces, the
+    touches on its faces, no free path through it: ``free`` and the gap's probes) and
+    be graspable.
+
+    Raises:
+        RobotError: no gap found, or object ``i``'s side gives no such box; naming why.
+    """
+    target = np.asarray(est.centre, dtype=float)[:2]
+    centre = np.asarray(box.centre, dtype=float)[:2]
+    tried = []
+    for axis in (0, 1):
+        try:
+            g = robot.touch_gap(box, axis)
+        except PhysicsDivergenceError:
+            raise
+        except RobotError as exc:
+            tried.append(str(exc))
+            continue
+        way = np.sign(g.directions @ g.across)   # the side of the face each touch met
+        if not (np.any(way < 0) and np.any(way > 0)):
+            tried.append(f"the gap along the box's {('length', 'width')[axis]} was "
+                         "touched on one side only")
+            continue
+        # the gap's centre line, midway between the faces touched across it
+        off = (g.contacts[:, :2] - centre) @ g.across
+        mid = 0.5 * (off[way < 0].mean() + off[way > 0].mean())
+        side = np.sign((target - centre) @ g.across - mid) or 1.0
+        mine = np.sign((pts[:, :2] - centre) @ g.across - mid) == side
+        xy = np.vstack([pts[mine, :2], g.contacts[way == side, :2]])
+        d = np.vstack([dirs[mine], g.directions[way == side]])
+        label = f"the side of the gap along the box's {('length', 'width')[axis]}"
+        if len(xy) < MIN_AROUND_TOUCHES:
+            tried.append(f"{label}: {len(xy)} touches, fewer than {MIN_AROUND_TOUCHES}")
+            continue
+        fit = fit_box_faces(xy, d)
+        inliers = float(np.mean(fit.residuals <= DEFAULT_FIT_TOLERANCE))
+        paths = np.concatenate([free, _free_paths(g.probes)])
+        top = float(max(pts[mine, 2].max(initial=0.0), g.contacts[:, 2].max()))
+        crossed = free_space_violations(fit, paths, top, DEFAULT_FREE_MARGIN)
+        if (fit.faces_seen < 3 or inliers < DEFAULT_MIN_INLIER_FRACTION or crossed
+                or fit.width > MAX_GRASP_WIDTH):
+            tried.append(f"{label}: a {fit.length * 1e3:.0f} x {fit.width * 1e3:.0f} mm "
+                         f"fit on {fit.faces_seen} faces holds {inliers:.0%} of its "
+                         f"touches, {crossed} probe path(s) cross it")
+            continue
+        return _box(box, fit)
+    raise RobotError(f"touch around object {i}: {why}; splitting it in two failed: "
+                     + "; ".join(tried))
 
 
 def _act_touched(act: Act, close_act: Act | None, close: set[int] | None, i: int,
@@ -460,6 +559,7 @@ def robot_sampler(
 
 
 __all__ = ["AROUND_NEIGHBOUR_MARGIN", "CLOSE_CLEARANCE", "DESCRIPTORS", "GRASP_END_MARGIN",
-           "MIN_AROUND_TOUCHES", "MIN_NEIGHBOUR_WIDTH", "NEIGHBOUR_REACH", "NEIGHBOUR_SHIFTS",
+           "MAX_GRASP_WIDTH", "MIN_AROUND_TOUCHES", "MIN_NEIGHBOUR_WIDTH", "NEIGHBOUR_REACH",
+           "NEIGHBOUR_SHIFTS",
            "Act", "act_or_relocalise", "estimates_from_report", "relocalise_around",
            "robot_sampler"]

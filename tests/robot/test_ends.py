@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from tactgp.errors import ConfigError, RobotError
-from tactgp.robot.ends import AroundTouchOptions, EndTouchOptions
+from tactgp.robot.ends import AroundTouchOptions, EndTouchOptions, GapTouchOptions
 from tactgp.robot.probe import probe_line
 from tactgp.robot.robot import TactileRobot
 from tactgp.robot.scene import PlacedObject, Scene
@@ -131,3 +131,44 @@ def test_touching_around_empty_table_is_refused():
                          size=np.array([0.12, 0.05, 0.07]), yaw=0.0)
     with pytest.raises(RobotError, match="no probe of 6 met anything"):
         robot.touch_around(est, AroundTouchOptions(directions=6))
+
+
+@pytest.mark.parametrize("gap, yaw", [(0.025, 1.9), (0.030, 0.4)])
+def test_the_faces_across_a_gap_are_touched(gap, yaw):
+    """A 240 x 40 mm bar and a 200 x 70 mm bar side by side ``gap`` apart, one box around
+    both: the finger found in the gap touches the bar's face and its neighbour's, each at
+    its true position across (the scene's geometry) within 1 mm."""
+    u = np.array([np.cos(yaw), np.sin(yaw)])
+    n = np.array([-u[1], u[0]])
+    c = np.array([0.32, 0.5])
+    robot = TactileRobot(Scene([
+        PlacedObject("rubber_bar_ribbed", tuple(c - n * (0.02 + gap / 2)), yaw),
+        PlacedObject("glass_ribbed", tuple(c + n * (0.035 + gap / 2)), yaw)]), seed=0)
+    mid = c + n * (0.035 - 0.02) / 2   # the middle of the 40 + gap + 70 mm box
+    box = ObjectEstimate(centre=np.r_[mid, 0.035], size=np.array([0.24, 0.11 + gap, 0.07]),
+                         yaw=yaw + 0.03)
+    g = robot.touch_gap(box, 0)
+    assert len(g.contacts) == 4 and len(g.starts) == 4
+    across = (g.contacts[:, :2] - c) @ n
+    way = g.directions @ n
+    np.testing.assert_allclose(across[way < 0], -gap / 2, atol=0.001)
+    np.testing.assert_allclose(across[way > 0], gap / 2, atol=0.001)
+    assert set(g.objects) == {"rubber_bar_ribbed", "glass_ribbed"}
+
+
+def test_no_gap_inside_one_object():
+    robot = TactileRobot(Scene([PlacedObject("rubber_grip_bar", (0.32, 0.5), 0.7)]), seed=0)
+    true = robot.true_estimate("rubber_grip_bar")
+    for axis in (0, 1):
+        with pytest.raises(RobotError, match="finger A fits nowhere inside the 260 x 45 mm"):
+            robot.touch_gap(true, axis)
+
+
+def test_bad_gap_settings_name_themselves():
+    robot = TactileRobot(Scene([PlacedObject("glass_block", (0.32, 0.5), 0.0)]), seed=0)
+    with pytest.raises(ConfigError, match=r"touch_gap axis must be 0 .* got 2"):
+        robot.touch_gap(robot.true_estimate("glass_block"), 2)
+    with pytest.raises(ConfigError, match="touch_gap step must be positive"):
+        GapTouchOptions(step=0.0)
+    with pytest.raises(ConfigError, match=r"touch_gap along must be fractions in \(-0.5, 0.5\)"):
+        GapTouchOptions(along=(0.6,))

@@ -157,6 +157,9 @@ class _TouchStub:
         return AroundTouch(np.array([(x, y, 0.03) for x, y in pts]), np.array(dirs, float),
                            [None] * len(pts), [])
 
+    def touch_gap(self, box, axis):
+        raise RobotError("touch gap: finger A fits nowhere inside the box")
+
 
 def test_a_grasp_blocked_wherever_it_fits_is_tried_on_the_box_touched_all_around():
     """The 'neighbour' a finger met is a stray cluster beside a badly boxed object: moving
@@ -325,3 +328,54 @@ def test_a_crossing_object_is_adopted_and_a_piece_along_the_box_dropped():
     square = replace(crossing, size=np.array([0.05, 0.045, 0.06]))   # no axis to compare
     with pytest.raises(ActionFailedError, match="object 1 is dropped"):
         acting._adopt(estimates, 1, square, "why")
+
+
+def _side_by_side(a: str, b: str, gap: float, yaw: float) -> tuple[TactileRobot, np.ndarray]:
+    """Objects ``a`` and ``b`` parallel, side by side, ``gap`` apart across their width."""
+    from tactgp.robot.objects import load_catalogue
+    cat = load_catalogue()
+    n = np.array([-np.sin(yaw), np.cos(yaw)])
+    c = np.array([0.32, 0.5])
+    ca = c - n * (cat[a].size[1] / 2 + gap / 2)
+    cb = c + n * (cat[b].size[1] / 2 + gap / 2)
+    robot = TactileRobot(Scene([PlacedObject(a, tuple(ca), yaw),
+                                PlacedObject(b, tuple(cb), yaw)]), seed=0)
+    return robot, np.r_[n, 0.0]
+
+
+@pytest.mark.parametrize("gap", [0.022, 0.030])
+def test_two_objects_side_by_side_touched_as_one_are_split_at_the_gap(gap):
+    """A 140 x 60 mm block and a 200 x 70 mm bar side by side: an estimate of the block
+    pushed 25 mm towards the bar and 20 % short gives, touched all around, a box around
+    both (refused: a probe crossed it); the finger found in the gap touches the two facing
+    faces, and the block's side of the gap gives its box."""
+    robot, n = _side_by_side("wood_block", "foam_ribbed", gap, 0.4)
+    true = robot.true_estimate("wood_block")
+    est = ObjectEstimate(centre=true.centre + 0.025 * n, size=true.size * [0.8, 1.0, 1.0],
+                         yaw=true.yaw + 0.05)
+    neighbour = robot.true_estimate("foam_ribbed")
+    far = ObjectEstimate(centre=neighbour.centre + 0.03 * n,
+                         size=neighbour.size * [0.6, 0.7, 1.0], yaw=neighbour.yaw - 0.08)
+    box = acting.relocalise_around(robot, [est, far], 0)
+    assert np.linalg.norm(box.centre[:2] - true.centre[:2]) < 0.005
+    np.testing.assert_allclose(box.size[:2], true.size[:2], atol=0.004)
+    assert acting.axis_angle(box.yaw, true.yaw) < np.radians(1.5)
+
+
+def test_a_box_wider_than_a_grasp_is_not_kept():
+    """Touches that fit one box 200 x 160 mm (two 200 x 50 mm bars 60 mm apart, no probe
+    into the gap) cannot be grasped as one object; with no gap the finger fits in,
+    refused."""
+    class _Wide(_TouchStub):
+        def touch_around(self, est):
+            xs = [0.23, 0.27, 0.33, 0.37]
+            pts = ([(x, 0.58) for x in xs] + [(x, 0.42) for x in xs]
+                   + [(0.40, y) for y in (0.43, 0.57)] + [(0.20, y) for y in (0.43, 0.57)])
+            dirs = [(0, -1)] * 4 + [(0, 1)] * 4 + [(-1, 0)] * 2 + [(1, 0)] * 2
+            return AroundTouch(np.array([(x, y, 0.03) for x, y in pts]),
+                               np.array(dirs, float), [None] * len(pts), [])
+    est = ObjectEstimate(centre=np.array([0.3, 0.5, 0.035]),
+                         size=np.array([0.12, 0.05, 0.07]), yaw=0.0)
+    with pytest.raises(RobotError, match=r"wider than a grasp closes on, 140 mm.*splitting "
+                                         r"it in two failed: touch gap"):
+        acting.relocalise_around(_Wide(), [est], 0)
