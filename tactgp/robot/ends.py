@@ -33,6 +33,7 @@ Units: SI (metres, radians).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -230,6 +231,10 @@ class AroundTouchOptions:
         overshoot: how far past the estimated centre a probe goes at most (m).
         height_fraction: the probes' height above the table, as a fraction of the
             estimated height.
+        inside_step: on a bearing through a neighbour's box, the spacing of the starts
+            tried between it and the object (m): 4 mm, as :class:`GapTouchOptions`.
+        inside_reach: ... and how far from the neighbour's face they go (m): 40 mm, a
+            neighbour's box off by up to 20 mm and a gap of 20 mm.
         probe: the probes' speeds and thresholds.
     """
 
@@ -239,6 +244,8 @@ class AroundTouchOptions:
     further: tuple[float, ...] = (0.05, 0.10, 0.15, 0.20, 0.25)
     overshoot: float = 0.03
     height_fraction: float = 0.5
+    inside_step: float = 0.004
+    inside_reach: float = 0.04
     probe: ProbeConfig = field(default_factory=ProbeConfig)
 
     def __post_init__(self) -> None:
@@ -246,7 +253,8 @@ class AroundTouchOptions:
                 self.directions < 4):
             raise ConfigError(f"touch_around directions must be an integer >= 4, got "
                               f"{self.directions!r}")
-        _check_touch_options(self, "touch_around", ("clearance", "min_radius", "overshoot"))
+        _check_touch_options(self, "touch_around", ("clearance", "min_radius", "overshoot",
+                                                    "inside_step", "inside_reach"))
 
 
 @dataclass
@@ -267,8 +275,31 @@ class AroundTouch:
     probes: list[ProbeSignals]
 
 
+def _ray_entry(c: np.ndarray, out: np.ndarray, box: ObjectEstimate) -> float | None:
+    """How far along the ray ``c + r out`` (r > 0) it enters ``box``'s footprint (m);
+    None where it misses the box or starts inside it."""
+    cb = np.asarray(box.centre, dtype=float)[:2]
+    u = np.array([np.cos(box.yaw), np.sin(box.yaw)])
+    axes = (u, np.array([-u[1], u[0]]))
+    half = 0.5 * np.asarray(box.size, dtype=float)[:2]
+    near, far = -np.inf, np.inf
+    for k in (0, 1):
+        p = float(np.dot(c[:2] - cb, axes[k]))
+        d = float(np.dot(out[:2], axes[k]))
+        if abs(d) < 1e-12:
+            if abs(p) > half[k]:
+                return None
+            continue
+        a, b = (-half[k] - p) / d, (half[k] - p) / d
+        near, far = max(near, min(a, b)), min(far, max(a, b))
+    if far < near or near <= 0:
+        return None
+    return near
+
+
 def touch_around(world: World, sensor: SensorModel, estimate: ObjectEstimate,
-                 options: AroundTouchOptions | None = None) -> AroundTouch:
+                 options: AroundTouchOptions | None = None,
+                 neighbours: Sequence[ObjectEstimate] = ()) -> AroundTouch:
     """Probe towards the estimated centre from evenly spaced bearings all around it (the
     first along the estimated yaw) with finger A in the probing posture: the
     re-localisation of last resort, when a side touch found no faces where the box put
@@ -278,6 +309,12 @@ def touch_around(world: World, sensor: SensorModel, estimate: ObjectEstimate,
     height and goes at most ``overshoot`` past the centre; its first contact, if finger A
     made it, is a point on whatever stands nearest on that bearing: the object, or a
     neighbour (the caller sorts them out). A bearing the arm cannot reach is skipped.
+
+    ``neighbours``: other objects' boxes. On a bearing that enters one of them before
+    its start, the probe is first started between that neighbour and the object: from
+    the neighbour's near face towards the centre every ``inside_step``, up to
+    ``inside_reach``, at the first start where the finger fits (a gap wider than about
+    21 mm). Otherwise it would start beyond the neighbour and touch it, not the object.
 
     Raises:
         RobotError: no probe met anything with finger A.
@@ -292,7 +329,14 @@ def touch_around(world: World, sensor: SensorModel, estimate: ObjectEstimate,
         bearing = float(estimate.yaw) + 2 * np.pi * k / o.directions
         out = np.array([np.cos(bearing), np.sin(bearing), 0.0])
         res = None
-        for r in (radius, *(radius + f for f in o.further)):
+        entries = [e for b in neighbours if (e := _ray_entry(c, out, b)) is not None
+                   and e < radius + o.further[-1]]
+        inside: list[float] = []
+        if entries:
+            near = min(entries)
+            inside = [near - s for s in np.arange(0.0, o.inside_reach + 1e-9,
+                                                  o.inside_step) if near - s > o.inside_step]
+        for r in (*inside, radius, *(radius + f for f in o.further)):
             start = c + r * out
             start[2] = z
             try:

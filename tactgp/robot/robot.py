@@ -34,7 +34,7 @@ Units: SI (metres, newtons, seconds, radians).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -301,13 +301,16 @@ class TactileRobot:
         ``.estimate``."""
         return self._touch_pair("touch_sides", touch_sides, obj, options)
 
-    def touch_around(self, obj: ObjectEstimate, options: AroundTouchOptions | None = None
-                     ) -> AroundTouch:
+    def touch_around(self, obj: ObjectEstimate, options: AroundTouchOptions | None = None,
+                     neighbours: Sequence[ObjectEstimate] = ()) -> AroundTouch:
         """Probe towards the object's estimated centre from bearings all around it with
         finger A (:func:`tactgp.robot.ends.touch_around`, the re-localisation of last
-        resort): the touches, not a pose; the chain fits the box."""
+        resort; a probe whose bearing runs through one of the ``neighbours``' boxes starts
+        between it and the object where the finger fits): the touches, not a pose; the
+        chain fits the box."""
         result = self._checked(
-            "touch_around", lambda: touch_around(self.world, self.sensor, obj, options),
+            "touch_around",
+            lambda: touch_around(self.world, self.sensor, obj, options, neighbours),
             lambda r: r.probes[0].events)
         if self.observer is not None:
             for p in result.probes:

@@ -263,7 +263,8 @@ def _around_once(robot: TactileRobot, estimates: Sequence[ObjectEstimate], i: in
                  est: ObjectEstimate) -> tuple[ObjectEstimate, bool]:
     """Object ``i``'s box from one round of touches all around ``est``, and whether it
     came from a split
-    (:meth:`TactileRobot.touch_around`):
+    (:meth:`TactileRobot.touch_around`, its probes started between a neighbour and the
+    object where the finger fits there):
     the touches that lie within :data:`AROUND_NEIGHBOUR_MARGIN` of another object's box
     (one at least :data:`MIN_NEIGHBOUR_WIDTH` wide) are that neighbour's and left out;
     the rest give the box by the localisation's own face fit
@@ -280,10 +281,11 @@ def _around_once(robot: TactileRobot, estimates: Sequence[ObjectEstimate], i: in
             than three of its faces touched, or a box that fails the test and cannot be
             split.
     """
-    t = robot.touch_around(est)
     # the neighbours: other boxes wide enough to be objects (fragments are left out)
     others = [e if j == i or e.size[1] >= MIN_NEIGHBOUR_WIDTH else None
               for j, e in enumerate(estimates)]
+    t = robot.touch_around(est, neighbours=[e for j, e in enumerate(others)
+                                            if j != i and e is not None])
     keep = [k for k, p in enumerate(t.contacts)
             if _other_box(p, others, i, AROUND_NEIGHBOUR_MARGIN) is None]
     if len(keep) < MIN_AROUND_TOUCHES:

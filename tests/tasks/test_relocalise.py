@@ -149,7 +149,7 @@ class _TouchStub:
     def touch_sides(self, est):
         raise RobotError("side touch: no face within 35 mm")
 
-    def touch_around(self, est):
+    def touch_around(self, est, options=None, neighbours=()):
         xs = [0.26, 0.28, 0.32, 0.34]
         pts = ([(x, 0.525) for x in xs] + [(x, 0.475) for x in xs]
                + [(0.36, y) for y in (0.49, 0.51)] + [(0.24, y) for y in (0.49, 0.51)])
@@ -191,7 +191,7 @@ def test_a_grasp_blocked_wherever_it_fits_is_tried_on_the_box_touched_all_around
 
 def test_touches_all_around_on_too_few_faces_are_refused():
     class _Few(_TouchStub):
-        def touch_around(self, est):
+        def touch_around(self, est, options=None, neighbours=()):
             t = super().touch_around(est)
             return AroundTouch(t.contacts[:8], t.directions[:8], t.objects[:8], [])
     est = ObjectEstimate(centre=np.array([0.3, 0.5, 0.035]),
@@ -204,7 +204,7 @@ def test_two_objects_touched_as_one_are_refused():
     """Touches all around two 120 x 50 mm blocks 30 mm apart (at y 0.46 and 0.54): the
     hull's faces fit one 120 x 130 mm box, but a probe along the gap went through it."""
     class _Two(_TouchStub):
-        def touch_around(self, est):
+        def touch_around(self, est, options=None, neighbours=()):
             xs = [0.26, 0.28, 0.32, 0.34]
             pts = ([(x, 0.565) for x in xs] + [(x, 0.435) for x in xs]
                    + [(0.36, y) for y in (0.45, 0.55)] + [(0.24, y) for y in (0.45, 0.55)])
@@ -367,7 +367,7 @@ def test_a_box_wider_than_a_grasp_is_not_kept():
     into the gap) cannot be grasped as one object; with no gap the finger fits in,
     refused."""
     class _Wide(_TouchStub):
-        def touch_around(self, est):
+        def touch_around(self, est, options=None, neighbours=()):
             xs = [0.23, 0.27, 0.33, 0.37]
             pts = ([(x, 0.58) for x in xs] + [(x, 0.42) for x in xs]
                    + [(0.40, y) for y in (0.43, 0.57)] + [(0.20, y) for y in (0.43, 0.57)])
@@ -379,3 +379,28 @@ def test_a_box_wider_than_a_grasp_is_not_kept():
     with pytest.raises(RobotError, match=r"wider than a grasp closes on, 140 mm.*splitting "
                                          r"it in two failed: touch gap"):
         acting.relocalise_around(_Wide(), [est], 0)
+
+
+def test_touches_all_around_start_between_the_object_and_its_neighbours():
+    """A 150 x 50 mm block between two bars, 23 and 26 mm off its long faces: from starts
+    beyond the neighbours 9 of the 12 probes touch them (3 left, fewer than 6); started
+    between the neighbours' boxes and the block, where the finger fits, they touch the
+    block, and its box is the true one."""
+    yaw = 0.6
+    u = np.array([np.cos(yaw), np.sin(yaw)])
+    n = np.array([-u[1], u[0]])
+    c = np.array([0.32, 0.5])
+    robot = TactileRobot(Scene([
+        PlacedObject("rubber_block", tuple(c), yaw),
+        PlacedObject("metal_bar", tuple(c + n * (0.025 + 0.023 + 0.02) + u * 0.03), yaw),
+        PlacedObject("plastic_box", tuple(c - n * (0.025 + 0.026 + 0.035) - u * 0.02), yaw),
+    ]), seed=0)
+    true = [robot.true_estimate(k) for k in ("rubber_block", "metal_bar", "plastic_box")]
+    est = ObjectEstimate(centre=true[0].centre + np.r_[0.012 * n, 0.0],
+                         size=true[0].size * [0.7, 0.8, 1.0], yaw=yaw + 0.06)
+    neighbours = [replace(true[1], size=true[1].size + np.array([0.0, 0.01, 0.0])),
+                  replace(true[2], size=true[2].size + np.array([0.01, 0.01, 0.0]))]
+    box = acting.relocalise_around(robot, [est, *neighbours], 0)
+    assert np.linalg.norm(box.centre[:2] - true[0].centre[:2]) < 0.003
+    np.testing.assert_allclose(box.size[:2], true[0].size[:2], atol=0.003)
+    assert acting.axis_angle(box.yaw, yaw) < np.radians(1.0)
