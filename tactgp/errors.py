@@ -67,3 +67,15 @@ class ActionFailedError(RobotError):
     :func:`tactgp.tasks.recognise.discriminate` / ``search_target`` (decided on the belief
     so far), instead of aborting the whole run.
     """
+
+
+class PieceError(ActionFailedError):
+    """Object ``index`` was found by touch to be a piece of object ``of`` (one object
+    localised as two clusters) and is dropped: an :class:`ActionFailedError` that says
+    which object it belongs to (the chain scores a true object matched to the piece by the
+    decision on the object it belongs to)."""
+
+    def __init__(self, message: str, index: int, of: int) -> None:
+        super().__init__(message)
+        self.index = int(index)
+        self.of = int(of)

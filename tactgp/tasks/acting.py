@@ -24,6 +24,7 @@ from tactgp.errors import (
     ApproachBlockedError,
     ConfigError,
     PhysicsDivergenceError,
+    PieceError,
     RobotError,
 )
 from tactgp.perception.localisation.tactile import (
@@ -432,7 +433,19 @@ def _act_around(robot: TactileRobot, estimates: list[ObjectEstimate], i: int, pr
     all around it and act once more on that box (:func:`_act_touched`)."""
     try:
         est = relocalise_around(robot, estimates, i)
+    except PhysicsDivergenceError as exc:
+        raise ActionFailedError(f"{prop} on object {i}: {why}; touching all around it "
+                                f"failed too: {exc}") from exc
     except RobotError as exc:
+        other = _other_box(estimates[i].centre, estimates, i)
+        if other is not None:
+            # its touches met the object whose box it lies in: it is a piece of that one
+            # (tuning seed 128 of 2026-12-24: a sliver at one end of a box whose other
+            # sliver the touches all around had made the whole box)
+            raise PieceError(f"{prop} on object {i}: {why}; touching all around it failed "
+                             f"too ({exc}), and its centre lies in object {other}'s box "
+                             f"(one object localised as two): object {i} is dropped",
+                             index=i, of=other) from exc
         raise ActionFailedError(f"{prop} on object {i}: {why}; touching all around it "
                                 f"failed too: {exc}") from exc
     _adopt(estimates, i, est, f"{prop} on object {i}: {why}; touched all around, its "
@@ -464,8 +477,8 @@ def _adopt(estimates: list[ObjectEstimate], i: int, est: ObjectEstimate, why: st
         if turn > PIECE_MAX_TURN and est.size[0] >= MIN_ELONGATION * est.size[1]:
             estimates[i] = est
             return
-        raise ActionFailedError(f"{why} object {other}'s box (one object localised as "
-                                f"two): object {i} is dropped")
+        raise PieceError(f"{why} object {other}'s box (one object localised as two): "
+                         f"object {i} is dropped", index=i, of=other)
     estimates[i] = est
 
 

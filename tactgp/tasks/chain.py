@@ -53,6 +53,7 @@ from omegaconf import DictConfig, OmegaConf
 from tactgp.errors import (
     ActionFailedError,
     ConfigError,
+    PieceError,
     RobotError,
 )
 from tactgp.recording import RobotLogger
@@ -448,11 +449,15 @@ def _recognise(cfg, robot, estimates, report, scene, learning, learned, unknown,
 
     act = _config_sampler(cfg, robot, estimates, on_sample)
 
+    pieces: dict[int, int] = {}   # object dropped as a piece -> the object it belongs to
+
     def sample(i: int, prop: str) -> np.ndarray:
         try:
             return act(i, prop)
         except ActionFailedError as exc:
             _log(show, f"      {prop:<9} on object {i} failed: {exc}")
+            if isinstance(exc, PieceError):
+                pieces[exc.index] = exc.of
             raise
 
     what = ("discriminating" if target is None
@@ -506,6 +511,14 @@ def _recognise(cfg, robot, estimates, report, scene, learning, learned, unknown,
         _log(show, f"      object {j} (truly {truth}): {row['decision']} after {row['steps']} "
                    f"actions [{row['actions']}] -> {'right' if row['correct'] else 'WRONG'}")
         rows.append(row)
+    if target is None:
+        def judge(row: dict, truth: str) -> bool:
+            return row["decision"] == truth
+    else:
+        def judge(row: dict, truth: str) -> bool:
+            return row["steps"] > 0 and (row["decision"] == "target") == (
+                truth == learned[target])
+    _score_pieces(rows, pieces, judge, unknown, show)
     found = set(names2)
     for p in scene.objects:
         if p.name not in found:
@@ -513,6 +526,35 @@ def _recognise(cfg, robot, estimates, report, scene, learning, learned, unknown,
                          "decision": None, "steps": 0, "actions": "", "belief": float("nan"),
                          "stopped_by": "not localised", "correct": False})
     return rows
+
+
+def _score_pieces(rows: list[dict], pieces: dict[int, int],
+                  judge: Callable[[dict, str], bool], unknown: list[str], show: bool) -> None:
+    """Score a true object whose cluster the robot dropped as a piece of another cluster
+    (:class:`~tactgp.errors.PieceError`) by the decision on that cluster, when no true
+    object was matched to it: the robot found by touch that the two are one object and
+    decided that object (as :func:`_join_pieces` gives a joined object the truth of
+    either cluster). The piece's row keeps its truth under ``piece_of``, and the other
+    row records ``scored_for``; the rows' ``correct`` change accordingly (``judge(row,
+    truth)``: whether the row's decision is right for that true object)."""
+    for i, j in pieces.items():
+        piece, whole = rows[i], rows[j]
+        truth = piece["true_object"]
+        piece["piece_of"] = j
+        if truth is None or whole["true_object"] is not None:
+            continue
+        whole["true_object"] = truth
+        whole["scored_for"] = i
+        whole["correct"] = bool(judge(whole, truth))
+        if "unknown" in whole:
+            whole["unknown"] = truth in unknown
+        whole["within_tolerance"] = piece["within_tolerance"]
+        piece["true_object"] = None
+        piece["correct"] = False
+        piece["piece_true_object"] = truth
+        _log(show, f"      object {i} (truly {truth}) is a piece of object {j}: {truth} is "
+                   f"scored by object {j}'s decision {whole['decision']} -> "
+                   f"{'right' if whole['correct'] else 'WRONG'}")
 
 
 def _write_decisions(path: Path, rows: list[dict]) -> None:

@@ -11,7 +11,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from tactgp.errors import ActionFailedError, ApproachBlockedError, RobotError
+from tactgp.errors import ActionFailedError, ApproachBlockedError, PieceError, RobotError
 from tactgp.robot.ends import AroundTouch
 from tactgp.robot.robot import TactileRobot
 from tactgp.robot.scene import PlacedObject, Scene
@@ -53,8 +53,36 @@ def test_a_piece_of_another_box_is_dropped():
     piece = ObjectEstimate(centre=true.centre + 0.06 * u,
                            size=np.array([0.07, 0.02, true.size[2]]), yaw=true.yaw)
     sample = robot_sampler(robot, [true, piece], relocalise=True)
-    with pytest.raises(ActionFailedError, match=r"object 0's .*object 1 is dropped"):
+    with pytest.raises(PieceError, match=r"object 0's .*object 1 is dropped") as info:
         sample(1, "stiffness")
+    assert (info.value.index, info.value.of) == (1, 0)
+
+
+def test_a_box_inside_another_that_cannot_be_touched_around_is_a_piece_of_it():
+    """Tuning seed 128's kind: a sliver at one end of a box the touches all around made
+    whole; its own actions and touches fail, and its centre lies in that box."""
+    class _Inside(_TouchStub):
+        def touch_around(self, est, options=None, neighbours=()):
+            t = super().touch_around(est)
+            return AroundTouch(t.contacts[:4], t.directions[:4], t.objects[:4], [])
+
+    whole = ObjectEstimate(centre=np.array([0.3, 0.5, 0.035]),
+                           size=np.array([0.12, 0.05, 0.07]), yaw=0.0)
+    sliver = ObjectEstimate(centre=np.array([0.245, 0.5, 0.035]),
+                            size=np.array([0.02, 0.004, 0.07]), yaw=np.pi / 2)
+
+    def blocked(est, prop):
+        raise RobotError("the fingers closed on nothing")
+
+    with pytest.raises(PieceError, match=r"centre lies in object 0's box .* object 1 is "
+                                         r"dropped") as info:
+        acting.act_or_relocalise(_Inside(), [whole, sliver], 1, "stiffness", blocked,
+                                 around=True)
+    assert (info.value.index, info.value.of) == (1, 0)
+    # the same object alone is not a piece: the failure is an ordinary one
+    with pytest.raises(ActionFailedError, match="touching all around it failed too") as info:
+        acting.act_or_relocalise(_Inside(), [sliver], 0, "stiffness", blocked, around=True)
+    assert not isinstance(info.value, PieceError)
 
 
 def test_a_press_next_to_a_neighbour_moves_along_the_length():
