@@ -28,6 +28,11 @@ fingertip met the object on the way down: the box is narrower than the object, a
 one bar is localised as two boxes 18-22 mm wide). It starts further out
 (:data:`SIDE_TOUCH`).
 
+The touches all around (:func:`touch_around`) probe towards the estimated centre from
+12 bearings, and :func:`touch_gap` looks for free space inside a box where finger A fits
+and touches the two faces across it: the re-localisations of last resort, where two
+objects were touched as one.
+
 Units: SI (metres, radians).
 """
 
