@@ -61,11 +61,6 @@ def test_a_piece_of_another_box_is_dropped():
 def test_a_box_inside_another_that_cannot_be_touched_around_is_a_piece_of_it():
     """Tuning seed 128's kind: a sliver at one end of a box the touches all around made
     whole; its own actions and touches fail, and its centre lies in that box."""
-    class _Inside(_TouchStub):
-        def touch_around(self, est, options=None, neighbours=()):
-            t = super().touch_around(est)
-            return AroundTouch(t.contacts[:4], t.directions[:4], t.objects[:4], [])
-
     whole = ObjectEstimate(centre=np.array([0.3, 0.5, 0.035]),
                            size=np.array([0.12, 0.05, 0.07]), yaw=0.0)
     sliver = ObjectEstimate(centre=np.array([0.245, 0.5, 0.035]),
@@ -76,12 +71,13 @@ def test_a_box_inside_another_that_cannot_be_touched_around_is_a_piece_of_it():
 
     with pytest.raises(PieceError, match=r"centre lies in object 0's box .* object 1 is "
                                          r"dropped") as info:
-        acting.act_or_relocalise(_Inside(), [whole, sliver], 1, "stiffness", blocked,
+        acting.act_or_relocalise(_truncated(4), [whole, sliver], 1, "stiffness", blocked,
                                  around=True)
     assert (info.value.index, info.value.of) == (1, 0)
     # the same object alone is not a piece: the failure is an ordinary one
     with pytest.raises(ActionFailedError, match="touching all around it failed too") as info:
-        acting.act_or_relocalise(_Inside(), [sliver], 0, "stiffness", blocked, around=True)
+        acting.act_or_relocalise(_truncated(4), [sliver], 0, "stiffness", blocked,
+                                 around=True)
     assert not isinstance(info.value, PieceError)
 
 
@@ -170,6 +166,17 @@ def test_a_press_on_a_one_face_box_is_made_on_the_box_touched_all_around():
     assert s[0] == pytest.approx(reference[0], rel=0.01)
 
 
+def _rectangle_touches(xs, faces, ends, ys, probes=()) -> AroundTouch:
+    """12 touches on an axis-aligned rectangle: 4 on each long face (y = ``faces``, at
+    ``xs``), then 2 on each end (x = ``ends``, at ``ys``), each with its probe's motion
+    into the face."""
+    pts = ([(x, faces[1]) for x in xs] + [(x, faces[0]) for x in xs]
+           + [(ends[1], y) for y in ys] + [(ends[0], y) for y in ys])
+    dirs = [(0, -1)] * 4 + [(0, 1)] * 4 + [(-1, 0)] * 2 + [(1, 0)] * 2
+    return AroundTouch(np.array([(x, y, 0.03) for x, y in pts]), np.array(dirs, float),
+                       [None] * len(pts), list(probes))
+
+
 class _TouchStub:
     """A robot whose side touch finds nothing and whose touches all around lie on the
     true 120 x 50 mm box at (0.3, 0.5), yaw 0: 4 on each long face, 2 on each end."""
@@ -178,12 +185,8 @@ class _TouchStub:
         raise RobotError("side touch: no face within 35 mm")
 
     def touch_around(self, est, options=None, neighbours=()):
-        xs = [0.26, 0.28, 0.32, 0.34]
-        pts = ([(x, 0.525) for x in xs] + [(x, 0.475) for x in xs]
-               + [(0.36, y) for y in (0.49, 0.51)] + [(0.24, y) for y in (0.49, 0.51)])
-        dirs = [(0, -1)] * 4 + [(0, 1)] * 4 + [(-1, 0)] * 2 + [(1, 0)] * 2
-        return AroundTouch(np.array([(x, y, 0.03) for x, y in pts]), np.array(dirs, float),
-                           [None] * len(pts), [])
+        return _rectangle_touches([0.26, 0.28, 0.32, 0.34], (0.475, 0.525), (0.24, 0.36),
+                                  (0.49, 0.51))
 
     def touch_gap(self, box, axis):
         raise RobotError("touch gap: finger A fits nowhere inside the box")
@@ -217,15 +220,21 @@ def test_a_grasp_blocked_wherever_it_fits_is_tried_on_the_box_touched_all_around
         estimates[0].yaw == pytest.approx(np.pi, abs=1e-3))
 
 
-def test_touches_all_around_on_too_few_faces_are_refused():
-    class _Few(_TouchStub):
+def _truncated(n: int) -> _TouchStub:
+    """A :class:`_TouchStub` whose touches all around are only the first ``n`` of its 12
+    (4 on each long face first, then the ends')."""
+    class _Truncated(_TouchStub):
         def touch_around(self, est, options=None, neighbours=()):
             t = super().touch_around(est)
-            return AroundTouch(t.contacts[:8], t.directions[:8], t.objects[:8], [])
+            return AroundTouch(t.contacts[:n], t.directions[:n], t.objects[:n], [])
+    return _Truncated()
+
+
+def test_touches_all_around_on_too_few_faces_are_refused():
     est = ObjectEstimate(centre=np.array([0.3, 0.5, 0.035]),
                          size=np.array([0.12, 0.05, 0.07]), yaw=0.0)
     with pytest.raises(RobotError, match="on 2 faces, fewer than three"):
-        acting.relocalise_around(_Few(), [est], 0)
+        acting.relocalise_around(_truncated(8), [est], 0)
 
 
 def test_two_objects_touched_as_one_are_refused():
@@ -233,14 +242,10 @@ def test_two_objects_touched_as_one_are_refused():
     hull's faces fit one 120 x 130 mm box, but a probe along the gap went through it."""
     class _Two(_TouchStub):
         def touch_around(self, est, options=None, neighbours=()):
-            xs = [0.26, 0.28, 0.32, 0.34]
-            pts = ([(x, 0.565) for x in xs] + [(x, 0.435) for x in xs]
-                   + [(0.36, y) for y in (0.45, 0.55)] + [(0.24, y) for y in (0.45, 0.55)])
-            dirs = [(0, -1)] * 4 + [(0, 1)] * 4 + [(-1, 0)] * 2 + [(1, 0)] * 2
             gap = SimpleNamespace(start=np.array([0.45, 0.5, 0.03]),
                                   direction=np.array([-1.0, 0.0, 0.0]), depth=0.18)
-            return AroundTouch(np.array([(x, y, 0.03) for x, y in pts]),
-                               np.array(dirs, float), [None] * len(pts), [gap])
+            return _rectangle_touches([0.26, 0.28, 0.32, 0.34], (0.435, 0.565),
+                                      (0.24, 0.36), (0.45, 0.55), [gap])
     est = ObjectEstimate(centre=np.array([0.3, 0.5, 0.035]),
                          size=np.array([0.12, 0.05, 0.07]), yaw=0.0)
     with pytest.raises(RobotError, match=r"no one object's box .* 1 probe path\(s\) cross"):
@@ -396,12 +401,8 @@ def test_a_box_wider_than_a_grasp_is_not_kept():
     refused."""
     class _Wide(_TouchStub):
         def touch_around(self, est, options=None, neighbours=()):
-            xs = [0.23, 0.27, 0.33, 0.37]
-            pts = ([(x, 0.58) for x in xs] + [(x, 0.42) for x in xs]
-                   + [(0.40, y) for y in (0.43, 0.57)] + [(0.20, y) for y in (0.43, 0.57)])
-            dirs = [(0, -1)] * 4 + [(0, 1)] * 4 + [(-1, 0)] * 2 + [(1, 0)] * 2
-            return AroundTouch(np.array([(x, y, 0.03) for x, y in pts]),
-                               np.array(dirs, float), [None] * len(pts), [])
+            return _rectangle_touches([0.23, 0.27, 0.33, 0.37], (0.42, 0.58), (0.20, 0.40),
+                                      (0.43, 0.57))
     est = ObjectEstimate(centre=np.array([0.3, 0.5, 0.035]),
                          size=np.array([0.12, 0.05, 0.07]), yaw=0.0)
     with pytest.raises(RobotError, match=r"wider than a grasp closes on, 140 mm.*splitting "
