@@ -373,10 +373,9 @@ class GapTouchOptions:
 
     Attributes:
         step: the spacing of the trial starts across the box (m). A start is free only
-            where finger A fits between two objects: 12 mm thick along its motion
-            (:data:`tactgp.robot.gripper.FINGER_THICKNESS`), so in a 20 mm gap (the
-            least the generated layouts leave between footprints) the free starts span
-            about 8 mm, and 4 mm steps put at least one start there.
+            where finger A, its 20 mm dome leading, fits between two objects: on six
+            made side-by-side pairs, gaps of 22-30 mm gave free starts on both sides at
+            4 mm steps, a 21 mm gap on one side only (docs/method.md section 2).
         edge: no start nearer the box's faces than this (m): a gap between two objects
             lies inside the box they were touched as, and the narrowest catalogue object
             is 40 mm wide.

@@ -291,7 +291,8 @@ class TactileRobot:
         """Touch the object's two end faces with finger A and correct its length and its
         centre along the length (:func:`tactgp.robot.ends.touch_ends`); the corrected
         pose is ``.estimate``."""
-        return self._touch_pair("touch_ends", touch_ends, obj, options)
+        return self._touch("touch_ends",
+                           lambda: touch_ends(self.world, self.sensor, obj, options))
 
     def touch_sides(self, obj: ObjectEstimate, options: EndTouchOptions | None = None
                     ) -> EndTouch:
@@ -299,7 +300,8 @@ class TactileRobot:
         width and its centre across the width (:func:`tactgp.robot.ends.touch_sides`, the
         re-localisation of an estimate an action found off); the corrected pose is
         ``.estimate``."""
-        return self._touch_pair("touch_sides", touch_sides, obj, options)
+        return self._touch("touch_sides",
+                           lambda: touch_sides(self.world, self.sensor, obj, options))
 
     def touch_around(self, obj: ObjectEstimate, options: AroundTouchOptions | None = None,
                      neighbours: Sequence[ObjectEstimate] = ()) -> AroundTouch:
@@ -308,14 +310,9 @@ class TactileRobot:
         resort; a probe whose bearing runs through one of the ``neighbours``' boxes starts
         between it and the object where the finger fits): the touches, not a pose; the
         chain fits the box."""
-        result = self._checked(
+        return self._touch(
             "touch_around",
-            lambda: touch_around(self.world, self.sensor, obj, options, neighbours),
-            lambda r: r.probes[0].events)
-        if self.observer is not None:
-            for p in result.probes:
-                self.observer.log_probe(self.world, p, p.time[0] if len(p.time) else 0.0)
-        return result
+            lambda: touch_around(self.world, self.sensor, obj, options, neighbours))
 
     def touch_gap(self, box: ObjectEstimate, axis: int, options: GapTouchOptions | None = None
                   ) -> GapTouch:
@@ -323,18 +320,13 @@ class TactileRobot:
         finger A fits, and touch the faces on both sides of it
         (:func:`tactgp.robot.ends.touch_gap`: a box the touches all around gave around two
         objects); the touches, not a pose."""
-        result = self._checked(
-            "touch_gap", lambda: touch_gap(self.world, self.sensor, box, axis, options),
-            lambda r: r.probes[0].events)
-        if self.observer is not None:
-            for p in result.probes:
-                self.observer.log_probe(self.world, p, p.time[0] if len(p.time) else 0.0)
-        return result
+        return self._touch(
+            "touch_gap", lambda: touch_gap(self.world, self.sensor, box, axis, options))
 
-    def _touch_pair(self, kind: str, fn: Callable[..., EndTouch], obj: ObjectEstimate,
-                    options: EndTouchOptions | None) -> EndTouch:
-        result = self._checked(kind, lambda: fn(self.world, self.sensor, obj, options),
-                               lambda r: r.probes[0].events)
+    def _touch(self, kind: str, touch: Callable[[], Any]) -> Any:
+        """Run one touching action (its result has ``.probes``, the first of which holds
+        the action's events), checked as every action is, and log its probes."""
+        result = self._checked(kind, touch, lambda r: r.probes[0].events)
         if self.observer is not None:
             for p in result.probes:
                 self.observer.log_probe(self.world, p, p.time[0] if len(p.time) else 0.0)

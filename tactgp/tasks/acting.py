@@ -433,11 +433,9 @@ def _act_around(robot: TactileRobot, estimates: list[ObjectEstimate], i: int, pr
     all around it and act once more on that box (:func:`_act_touched`)."""
     try:
         est = relocalise_around(robot, estimates, i)
-    except PhysicsDivergenceError as exc:
-        raise ActionFailedError(f"{prop} on object {i}: {why}; touching all around it "
-                                f"failed too: {exc}") from exc
     except RobotError as exc:
-        other = _other_box(estimates[i].centre, estimates, i)
+        other = (None if isinstance(exc, PhysicsDivergenceError)
+                 else _other_box(estimates[i].centre, estimates, i))
         if other is not None:
             # its touches met the object whose box it lies in: it is a piece of that one
             # (tuning seed 128 of 2026-12-24: a sliver at one end of a box whose other

@@ -466,6 +466,13 @@ def _recognise(cfg, robot, estimates, report, scene, learning, learned, unknown,
     _log(show, f"[4/4] {what} with {selector}: every localised object until "
                f"MAP > {rc.threshold if target is None else rc.target_threshold} or "
                f"{rc.max_actions} actions")
+    def judge(row: dict, truth: str | None) -> bool:
+        """Whether ``row``'s decision is right for the true object ``truth``."""
+        if target is None:
+            return truth is not None and row["decision"] == truth
+        return row["steps"] > 0 and (row["decision"] == "target") == (
+            truth == learned[target])
+
     rows = []
     for j in range(len(estimates)):
         truth = names2[j]  # None: a cluster no true object was matched to
@@ -479,8 +486,7 @@ def _recognise(cfg, robot, estimates, report, scene, learning, learned, unknown,
                 decision = (None if out.steps == 0 and out.stopped_by == "action_failed"
                             else learned[out.decision])
                 row.update(decision=decision, steps=out.steps, actions=" ".join(out.actions),
-                           belief=float(out.beliefs[-1].max()), stopped_by=out.stopped_by,
-                           correct=truth is not None and decision == truth)
+                           belief=float(out.beliefs[-1].max()), stopped_by=out.stopped_by)
                 trace = out.beliefs
             else:
                 (out,) = search_target(
@@ -489,14 +495,13 @@ def _recognise(cfg, robot, estimates, report, scene, learning, learned, unknown,
                     non_target_threshold=float(rc.non_target_threshold),
                     max_actions=int(rc.max_actions),
                     prior_correction=bool(rc.prior_correction), step=step)
-                is_target = truth == learned[target]
                 row.update(decision=(None if out.steps == 0 else
                                      "target" if out.is_target else "non-target"),
                            steps=out.steps, actions=" ".join(out.actions),
                            belief=float(out.p_target[-1]), stopped_by=out.stopped_by,
-                           correct=out.steps > 0 and out.is_target == is_target,
                            unknown=truth in unknown)
                 trace = np.stack([1 - out.p_target, out.p_target], axis=1)
+            row["correct"] = judge(row, truth)
             step += out.steps
         except RobotError as exc:
             row.update(decision=None, steps=0, actions="", belief=float("nan"),
@@ -511,13 +516,6 @@ def _recognise(cfg, robot, estimates, report, scene, learning, learned, unknown,
         _log(show, f"      object {j} (truly {truth}): {row['decision']} after {row['steps']} "
                    f"actions [{row['actions']}] -> {'right' if row['correct'] else 'WRONG'}")
         rows.append(row)
-    if target is None:
-        def judge(row: dict, truth: str) -> bool:
-            return row["decision"] == truth
-    else:
-        def judge(row: dict, truth: str) -> bool:
-            return row["steps"] > 0 and (row["decision"] == "target") == (
-                truth == learned[target])
     _score_pieces(rows, pieces, judge, unknown, show)
     found = set(names2)
     for p in scene.objects:
@@ -529,7 +527,8 @@ def _recognise(cfg, robot, estimates, report, scene, learning, learned, unknown,
 
 
 def _score_pieces(rows: list[dict], pieces: dict[int, int],
-                  judge: Callable[[dict, str], bool], unknown: list[str], show: bool) -> None:
+                  judge: Callable[[dict, str | None], bool], unknown: list[str], show: bool
+                  ) -> None:
     """Score a true object whose cluster the robot dropped as a piece of another cluster
     (:class:`~tactgp.errors.PieceError`) by the decision on that cluster, when no true
     object was matched to it: the robot found by touch that the two are one object and
