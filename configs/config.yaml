@@ -107,6 +107,13 @@ localisation:
   free_margin: 0.010    # a free path may cross a box this far inside its faces (m)
   min_inlier_fraction: 0.8
   dome_radius: 0.010    # the fingertip dome's radius (m)
+  recut: false          # re-cut the clusters where other boxes explain the contacts better:
+                        # objects side by side closer than the 20 mm fingertip can enter
+                        # (recut_clusters). On in the hard study (configs/experiment/hard.yaml,
+                        # docs/results/hard/README.md); off here because E1-E5 and the demo
+                        # were measured without it and have not been re-run with it
+  split_penalty: 6.0    # the re-cut's price of one more box (fit_tolerance^2 units), chosen
+                        # on the hard study's tuning seeds
 
 # Active learning of the localised objects (Algorithm 2, docs/method.md section 3): the demo's
 # second stage. The budget counts the one-shot start (K properties x N objects); the

@@ -29,6 +29,11 @@ explore:
   stop: boundary_entropy
   stop_threshold: 0.0
 
+# the localisation with the re-cut (perception/localisation/tactile.py recut_clusters),
+# chosen on the tuning seeds 200..211; every job also scores its full budget without it
+localisation:
+  recut: true
+
 run:
   name: hard
   rerun: false

@@ -253,9 +253,9 @@ def run_job(cfg: DictConfig, folder: Path) -> dict:
                      stop=stop_rule(cfg))
     t_explore = time.time() - t0
 
-    def localise(chosen: dict[str, int]) -> dict:
+    def localise(chosen: dict[str, int], **changed) -> dict:
         rep = localise_exploration(truncated(result, chosen), scene=scene,
-                                   catalogue=catalogue, workspace=ws, **loc)
+                                   catalogue=catalogue, workspace=ws, **{**loc, **changed})
         return score(rep)
 
     budgets = {r.direction: len(r.order) - r.n_initial for r in result.directions}
@@ -291,7 +291,11 @@ def run_job(cfg: DictConfig, folder: Path) -> dict:
             "objects": list(r.contact_objects),
             "stop_statistic": [float(v) for v in r.stop_statistic],
         } for r in result.directions},
+        "localisation": loc,
         "checkpoints": checkpoints, "final": final, "stops": stops,
+        # the full budget localised without the re-cut (a diagnostic of what it adds)
+        "final_without_recut": (localise(budgets, recut=False) if loc.get("recut")
+                                else final),
         "oracle": oracle_score(result, scene, catalogue),
     }
     write_json_atomic(folder / "result.json", record, indent=1)

@@ -149,7 +149,9 @@ def summary_rows(results: list[dict], threshold: str) -> list[dict]:
                    "centre_p90_mm": float(np.percentile(ce, 90)) if ce else math.nan,
                    "yaw_med_deg": float(np.median(ye)) if ye else math.nan,
                    "yaw_p90_deg": float(np.percentile(ye, 90)) if ye else math.nan,
-                   "oracle_localised": sum(r["oracle"]["localised"] for r in rs)}
+                   "oracle_localised": sum(r["oracle"]["localised"] for r in rs),
+                   "without_recut_localised": sum(
+                       r.get("final_without_recut", r["final"])["localised"] for r in rs)}
             stops = [r["stops"].get(threshold) for r in rs]
             if all(s is not None for s in stops) and st != "full_grid":
                 pm, pse = _mean_se([s["n_probes"] for s in stops])
@@ -204,16 +206,18 @@ def make_report(out: Path, threshold: float) -> dict:
           "15 deg), objects localised (matched one to one, within tolerance), scenarios "
           "with the wrong number of clusters, errors of the matched objects; *oracle*: "
           "the same boxes with every contact grouped by the object it touched (the "
-          "simulator's label, a diagnostic of the clustering).", "",
+          "simulator's label, a diagnostic of the clustering); *without re-cut*: the same "
+          "contacts localised with `localisation.recut=false`.", "",
           "| family | strategy | n | probes | scenarios localised | objects localised | "
           "cluster-count errors | centre med / p90 (mm) | yaw med / p90 (deg) | "
-          "oracle clustering: scenarios |",
-          "|---|---|---|---|---|---|---|---|---|---|"]
+          "without re-cut: scenarios | oracle clustering: scenarios |",
+          "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         md.append(f"| {r['family']} | {r['strategy']} | {r['scenarios']} | {r['probes']:.0f} | "
                   f"{r['localised']} / {r['scenarios']} | {r['objects']} / {r['n_objects']} | "
                   f"{r['count_errors']} | {r['centre_med_mm']:.1f} / {r['centre_p90_mm']:.0f} | "
                   f"{r['yaw_med_deg']:.1f} / {r['yaw_p90_deg']:.0f} | "
+                  f"{r['without_recut_localised']} / {r['scenarios']} | "
                   f"{r['oracle_localised']} / {r['scenarios']} |")
     md += ["", f"## The budget-free stop (`explore.stop=boundary_entropy`, threshold "
            f"{threshold:g} bits)", "",

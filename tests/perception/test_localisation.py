@@ -649,3 +649,96 @@ def test_paper_method_is_mean_shift_then_minimum_area_boxes():
         loc.localise(pts, method="kmeans")
     with pytest.raises(InvalidInputError, match="directions"):
         loc.localise(pts, directions=["up"] * len(pts), free_segments=free)
+
+
+# --- the re-cut: objects side by side closer than the fingertip can enter ----------------
+
+
+def side_by_side(gap: float, yaw: float, shift: float) -> np.ndarray:
+    """A 220 x 45 mm bar and a 180 x 60 mm block, parallel, ``gap`` apart across their long
+    faces, the block's centre ``shift`` along the bar from the bar's."""
+    u = np.array([math.cos(yaw), math.sin(yaw)])
+    v = np.array([-u[1], u[0]])
+    a = np.array([0.30, 0.50, 0.22, 0.045, 0.06, yaw])
+    cb = a[:2] + v * (0.045 / 2 + gap + 0.06 / 2) + u * shift
+    return np.array([a, [cb[0], cb[1], 0.18, 0.06, 0.08, yaw]])
+
+
+@pytest.mark.parametrize("gap", [0.008, 0.012])
+@pytest.mark.parametrize(("yaw", "shift"), [(0.3, 0.0), (0.3, 0.03), (2.0, 0.0), (1.2, 0.03)])
+def test_recut_separates_objects_side_by_side(gap, yaw, shift):
+    # Gaps narrower than the 20 mm dome: no probe enters them, and the contacts of the two
+    # faces that face each other are never made. Without the re-cut, these come out as one
+    # box around both, or as two boxes cut across both (checked below for one case).
+    boxes = side_by_side(gap, yaw, shift)
+    pts, names, _, free = tactile_scan(boxes, 0)
+    est = loc.localise(pts, directions=names, free_segments=free, recut=True)
+    assert len(est) == 2
+    err = loc.localisation_errors(est, boxes[:, :2], boxes[:, 5], boxes[:, 2:5])
+    assert np.all(err.centre < 0.010), err.centre
+    assert np.all(np.degrees(err.yaw) < 2.0), np.degrees(err.yaw)
+
+
+@pytest.mark.parametrize(("yaw", "shift"), [(0.3, 0.0), (0.3, 0.03), (1.2, 0.03)])
+def test_without_the_recut_objects_side_by_side_are_not_localised(yaw, shift):
+    boxes = side_by_side(0.008, yaw, shift)
+    pts, names, _, free = tactile_scan(boxes, 0)
+    est = loc.localise(pts, directions=names, free_segments=free)
+    assert not loc.is_localised(est, boxes[:, :2], boxes[:, 5], boxes[:, 2:5])
+
+
+@pytest.mark.parametrize(("boxes", "seed"), [(SCENE, 0), (SCENE_3, 1), (SCENE_5, 0),
+                                              (SCENE_5, 2)])
+def test_recut_leaves_separate_objects_as_they_were(boxes, seed):
+    pts, names, _, free = tactile_scan(boxes, seed)
+    _, plain = loc.localise(pts, directions=names, free_segments=free, return_labels=True)
+    _, recut = loc.localise(pts, directions=names, free_segments=free, recut=True,
+                            return_labels=True)
+    assert adjusted_rand_score(plain, recut) == pytest.approx(1.0)
+
+
+def test_box_cost_truncates_each_contact_at_the_tolerance():
+    # 12 contacts exactly on the faces of a 200 x 60 mm rectangle, each touched head-on
+    # (no dome offset): the faces pass through them, every residual is 0, and what is left
+    # is the tie-break's price of the footprint, 0.1 tol^2 per square decimetre (1.2 dm^2).
+    l, d = 0.20, 0.06
+    along = np.array([-0.06, 0.0, 0.06])
+    xy = np.concatenate([
+        np.column_stack([np.full(3, -l / 2), along / 3]),  # west face, from X+
+        np.column_stack([np.full(3, l / 2), along / 3]),  # east face, from X-
+        np.column_stack([along, np.full(3, -d / 2)]),  # south face, from Y+
+        np.column_stack([along, np.full(3, d / 2)]),  # north face, from Y-
+    ])
+    names = ["X+"] * 3 + ["X-"] * 3 + ["Y+"] * 3 + ["Y-"] * 3
+    tol = loc.DEFAULT_FIT_TOLERANCE
+    cost, fit = loc.box_cost(xy, names)
+    assert cost == pytest.approx(0.1 * tol**2 * 1.2, rel=1e-9)
+    assert fit.length == pytest.approx(l) and fit.width == pytest.approx(d)
+    base = cost
+    # One more contact from X+ 25 mm inside the west face (more than 2 tol, so the face
+    # is not pulled towards it): it lies off every face it could have touched and costs
+    # exactly tol^2, whatever its distance.
+    for depth in (0.025, 0.040):
+        extra = np.vstack([xy, [[-l / 2 + depth, 0.0]]])
+        cost, _ = loc.box_cost(extra, names + ["X+"])
+        assert cost - base == pytest.approx(tol**2, rel=1e-9)
+
+
+def test_subset_costs_agree_with_one_fit_at_a_time():
+    # The batched cost of subsets at given yaws is the single fit's cost at its own yaw.
+    pts, names, owners, _ = tactile_scan(SCENE_5, 3)
+    dirs = np.array([loc.DIRECTION_VECTORS[n] for n in names])
+    rng = np.random.default_rng(0)
+    masks = np.stack([owners == 0, owners == 2, (owners <= 1) & (rng.random(len(owners)) < .7)])
+    for mask in masks:
+        cost, fit = loc.box_cost(pts[mask], dirs[mask])
+        batched = loc.subset_costs(pts[:, :2], dirs, np.array([fit.yaw]), mask[None])
+        assert batched[0, 0] == pytest.approx(cost, rel=1e-9, abs=1e-15)
+
+
+@pytest.mark.parametrize("penalty", [-1.0, float("nan"), "high"])
+def test_recut_bad_penalty_names_the_value(penalty):
+    pts, names, _, free = tactile_scan(SCENE_3, 0)
+    with pytest.raises(InvalidInputError, match="split_penalty"):
+        loc.localise(pts, directions=names, free_segments=free, recut=True,
+                     split_penalty=penalty)

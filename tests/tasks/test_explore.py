@@ -167,3 +167,29 @@ def test_well_separated_scene_is_localised_by_touch() -> None:
         assert obj["centre_error"] < 0.020, obj
         assert np.degrees(obj["yaw_error"]) < 10, obj
         assert np.all(np.abs(obj["size_error"]) < 0.020), (obj, true.size)
+
+
+def test_recut_option_localises_a_pair_side_by_side_on_the_robot() -> None:
+    # The hard study's close-pair scene of tuning seed 205: wood_block (140 x 60 mm) and
+    # wood_block_ribbed (180 x 50 mm) side by side, 13 mm apart; the paper's budgets and
+    # grids. Without the re-cut the pair comes out as two near-square boxes across both.
+    from tactgp.tasks.from_config import localisation_settings
+    from tactgp.tasks.scene_families import family_scene
+
+    catalogue = load_catalogue()
+    scene = family_scene("close_pairs", catalogue, 205, WS)
+    robot = TactileRobot(scene, catalogue=catalogue, min_gap=0.0)
+    result = explore(lambda d, c: robot.probe(d, c, mode="geometric"), WS,
+                     node("model/regression", "incremental"),
+                     node("acquisition/probe", "max_variance"),
+                     budgets={"X+": 60, "Y-": 40, "X-": 60, "Y+": 40},
+                     initial={"X+": (3, 2), "X-": (3, 2), "Y-": (2, 2), "Y+": (2, 2)})
+    reports = {}
+    for recut in ("false", "true"):
+        settings = localisation_settings(compose_config([f"localisation.recut={recut}"]))
+        assert settings["recut"] is (recut == "true")
+        reports[recut] = localise_exploration(result, scene=scene, catalogue=catalogue,
+                                              workspace=WS, **settings)
+    assert not reports["false"]["localised"]
+    assert reports["true"]["localised"]  # 5 boxes, each within 30 mm / 15 degrees
+    assert len(reports["true"]["objects"]) == 5

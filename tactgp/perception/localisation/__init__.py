@@ -60,16 +60,21 @@ from tactgp.perception.localisation.tactile import (
     DEFAULT_FREE_MARGIN,
     DEFAULT_MERGE_DISTANCE,
     DEFAULT_MIN_INLIER_FRACTION,
+    DEFAULT_SPLIT_PENALTY,
     DIRECTION_VECTORS,
     FaceFit,
     _direction_vectors,
     _options,
+    best_line_cut,
+    box_cost,
     cluster_tactile,
     face_box,
     fit_box_faces,
     free_space_violations,
     merge_fragments,
     reassign_points,
+    recut_clusters,
+    subset_costs,
 )
 from tactgp.robot.signals import ObjectEstimate
 
@@ -84,6 +89,8 @@ def localise(
     directions: object | None = None,
     free_segments: object | None = None,
     merge_distance: float = DEFAULT_MERGE_DISTANCE,
+    recut: bool = False,
+    split_penalty: float = DEFAULT_SPLIT_PENALTY,
     return_labels: bool = False,
     **options,
 ) -> list[ObjectEstimate] | tuple[list[ObjectEstimate], np.ndarray]:
@@ -111,6 +118,10 @@ def localise(
         free_segments: `m x 2 x 3` (start, end) of every probe's free path: from its start
             to its contact, or to its target when nothing was met (m).
         merge_distance: see :func:`merge_fragments`.
+        recut: re-cut the tactile method's clusters where other boxes explain the
+            contacts better (:func:`recut_clusters`; objects side by side closer
+            than the fingertip can enter).
+        split_penalty: its price of one more box (:data:`DEFAULT_SPLIT_PENALTY`).
         return_labels: also return the cluster label of every point (-1 for noise).
         options: ``dome_radius``, ``fit_tolerance``, ``free_margin``,
             ``min_inlier_fraction``.
@@ -131,7 +142,8 @@ def localise(
     bw = DEFAULT_FRAGMENT_BANDWIDTH if bandwidth is None else bandwidth
     dirs = _direction_vectors(directions, len(pts))
     labels = cluster_tactile(pts, dirs, free_segments, bw, min_cluster_size, merge_distance,
-                             **options)
+                             recut=bool(recut),
+                             split_penalty=split_penalty, **options)
     opts = _options(options)
     estimates = [face_box(pts[labels == k], dirs[labels == k], table_z, opts["dome_radius"],
                           opts["fit_tolerance"])
@@ -149,13 +161,16 @@ __all__ = [
     "DEFAULT_MERGE_DISTANCE",
     "DEFAULT_MIN_CLUSTER_SIZE",
     "DEFAULT_MIN_INLIER_FRACTION",
+    "DEFAULT_SPLIT_PENALTY",
     "DIRECTION_VECTORS",
     "SQUARE_TOLERANCE",
     "YAW_TOLERANCE",
     "FaceFit",
     "LocalisationErrors",
     "ObjectMatch",
+    "best_line_cut",
     "bounding_box",
+    "box_cost",
     "box_vertices",
     "cluster_point_cloud",
     "cluster_tactile",
@@ -171,4 +186,6 @@ __all__ = [
     "merge_point_clouds",
     "min_area_rectangle",
     "reassign_points",
+    "recut_clusters",
+    "subset_costs",
 ]

@@ -428,6 +428,259 @@ def reassign_points(points: np.ndarray, dirs: np.ndarray, labels: np.ndarray,
     return labels
 
 
+#: The re-cut's price of one more box, in contacts' worth of the fit's cost (units of
+#: ``fit_tolerance`` squared; a contact off every face costs one unit). A partition into
+#: k boxes costs the sum of its boxes' truncated squared residuals plus k times this.
+#: Chosen on the hard study's tuning seeds (200..211, all three families, every strategy;
+#: docs/results/hard/README.md): 2, 3, 4, 6 and 10 tried, 6 the best and 4-10 about level.
+DEFAULT_SPLIT_PENALTY: float = 6.0
+
+#: Of partitions that explain the contacts equally well, the one with the smaller boxes:
+#: each box also costs this many ``fit_tolerance`` squared per square decimetre of its
+#: footprint (0.1 for a 200 x 50 mm bar). Where a face is hidden, a box can reach across
+#: the gap into its neighbour at no other cost, and such a partition would tie.
+_AREA_PRICE = 0.1
+
+#: A re-cut never makes a cluster of fewer contacts than this.
+_MIN_PART = 5
+#: Cuts are tried only between contacts whose projections on the cut's normal are at least
+#: this far apart (m): between two objects there is a gap (no contact lies in it).
+_CUT_GAP = 0.003
+#: The re-cut stops after this many moves (each lowers the cost; a guard only).
+_MAX_MOVES = 50
+
+
+def _normals(yaws: np.ndarray) -> np.ndarray:
+    """`t x 4 x 2` the outward face normals of a rectangle at each yaw."""
+    ang = yaws[:, None] + np.arange(4)[None, :] * (math.pi / 2)
+    return np.stack([np.cos(ang), np.sin(ang)], axis=-1)
+
+
+def subset_costs(xy: np.ndarray, dirs: np.ndarray, yaws: np.ndarray, masks: np.ndarray,
+                 dome_radius: float = DEFAULT_DOME_RADIUS,
+                 fit_tolerance: float = DEFAULT_FIT_TOLERANCE) -> np.ndarray:
+    """The face fit's cost of subsets of contacts, each at given yaws, in one batch.
+
+    For subset c (``masks[c]``) and yaw t, the rectangle's face lines are placed as
+    :func:`fit_box_faces` places them at that yaw, and the cost is the sum over the
+    subset's contacts of min(residual, ``fit_tolerance``) squared (a contact no face could
+    have been touched by costs ``fit_tolerance`` squared), plus the tie-break's price of
+    the rectangle's area (:data:`_AREA_PRICE`).
+
+    Args:
+        xy: `n x 2` contacts (m).
+        dirs: `n x 2` unit probe motion vectors.
+        yaws: `t` yaws (rad).
+        masks: `c x n` booleans.
+
+    Returns:
+        `c x t` costs (m^2).
+    """
+    tol = fit_tolerance
+    normals = _normals(np.asarray(yaws, dtype=float))
+    local = xy - xy.mean(axis=0)
+    s = np.einsum("nc,tkc->tnk", local, normals)
+    dn = np.einsum("nc,tkc->tnk", dirs, normals)
+    corrected = s - dome_radius * (1.0 + dn)
+    inside = masks[:, None, :, None]
+    offsets = np.where(inside, s[None], -np.inf).max(axis=2)  # c x t x 4: the support
+    support = offsets.copy()
+    visible = (dn < -_VISIBLE)[None] & inside
+    for _ in range(_FIT_ITERATIONS):
+        gap = np.abs(corrected[None] - offsets[:, :, None, :])
+        dist = np.where(visible, gap, np.inf)
+        best = dist.argmin(axis=3)
+        res = np.take_along_axis(dist, best[..., None], axis=3)[..., 0]
+        w = ((np.arange(4) == best[..., None]) & np.isfinite(res)[..., None]
+             & (gap <= 2 * tol))
+        count = w.sum(axis=2)
+        mean = np.where(w, corrected[None], 0.0).sum(axis=2) / np.maximum(count, 1)
+        offsets = np.where(count > 0, mean, support)
+    cost = np.minimum(np.nan_to_num(res, posinf=tol), tol) ** 2
+    area = (np.maximum(offsets[..., 0] + offsets[..., 2], 0.0)
+            * np.maximum(offsets[..., 1] + offsets[..., 3], 0.0))
+    return np.where(masks[:, None, :], cost, 0.0).sum(axis=2) + _area_cost(area, tol)
+
+
+def _area_cost(area, tol: float):
+    """The tie-break's cost of a footprint of ``area`` m^2 (:data:`_AREA_PRICE`)."""
+    return _AREA_PRICE * tol**2 * np.asarray(area) / 0.01
+
+
+def box_cost(points: np.ndarray, dirs: np.ndarray, dome_radius: float = DEFAULT_DOME_RADIUS,
+             fit_tolerance: float = DEFAULT_FIT_TOLERANCE) -> tuple[float, FaceFit]:
+    """The cost of explaining contacts by one box: the sum of min(residual,
+    ``fit_tolerance``) squared of :func:`fit_box_faces`, plus the tie-break's price of its
+    area (:data:`_AREA_PRICE`) (m^2); and the fit."""
+    fit = fit_box_faces(points, dirs, dome_radius, fit_tolerance)
+    res = np.nan_to_num(fit.residuals, posinf=fit_tolerance)
+    cost = np.sum(np.minimum(res, fit_tolerance) ** 2)
+    return float(cost + _area_cost(fit.length * fit.width, fit_tolerance)), fit
+
+
+def best_line_cut(xy: np.ndarray, dirs: np.ndarray, hint_yaws, dome_radius: float,
+                  fit_tolerance: float) -> tuple[float, np.ndarray] | None:
+    """The straight cut of a set of contacts into two that two boxes explain best.
+
+    Cuts run along each hint yaw and across it (the gap between two objects side by side
+    runs along their faces, and the boxes of the set and of its parts give those
+    directions), between consecutive contacts at least :data:`_CUT_GAP` apart along the
+    cut's normal, leaving at least :data:`_MIN_PART` contacts on each side. Each side is
+    scored by :func:`subset_costs` at the same yaws, the best three cuts again at those
+    yaws +- 2 degrees.
+
+    Returns:
+        ``(cost of the two sides, n booleans: the first side)``, or None when no cut
+        leaves enough contacts on both sides.
+    """
+    yaws = np.unique(np.round(np.concatenate(
+        [np.asarray(hint_yaws, dtype=float) % math.pi,
+         (np.asarray(hint_yaws, dtype=float) + math.pi / 2) % math.pi]), 6))
+    found = []
+    for phi in yaws:
+        proj = xy @ np.array([-math.sin(phi), math.cos(phi)])
+        ps = np.sort(proj)
+        i = np.arange(_MIN_PART - 1, len(ps) - _MIN_PART)
+        i = i[ps[i + 1] - ps[i] >= _CUT_GAP]
+        if len(i) == 0:
+            continue
+        masks = proj[None, :] < ((ps[i] + ps[i + 1]) / 2)[:, None]
+        total = (subset_costs(xy, dirs, yaws, masks, dome_radius, fit_tolerance).min(axis=1)
+                 + subset_costs(xy, dirs, yaws, ~masks, dome_radius, fit_tolerance).min(
+                     axis=1))
+        found += [(float(total[k]), masks[k]) for k in np.argsort(total)[:2]]
+    if not found:
+        return None
+    found.sort(key=lambda f: f[0])
+    fine = np.unique(np.concatenate([yaws + math.radians(d) for d in (-2, -1, 0, 1, 2)]))
+    best = None
+    for _, m in found[:3]:
+        cost = float(subset_costs(xy, dirs, fine, np.stack([m, ~m]), dome_radius,
+                                  fit_tolerance).min(axis=1).sum())
+        if best is None or cost < best[0]:
+            best = (cost, m)
+    return best
+
+
+def recut_clusters(
+    points: np.ndarray,
+    dirs: np.ndarray,
+    labels: np.ndarray,
+    free_segments: np.ndarray,
+    split_penalty: float = DEFAULT_SPLIT_PENALTY,
+    merge_distance: float = DEFAULT_MERGE_DISTANCE,
+    **options,
+) -> np.ndarray:
+    """Re-partition clusters where fewer or different boxes explain the contacts better.
+
+    The merge (:func:`merge_fragments`) accepts any union one box explains; it cannot tell
+    a bar from two bars side by side whose union is also a box, nor undo mean-shift
+    fragments that cut across two neighbours. Here a partition is scored as a whole: the
+    sum over its clusters of :func:`box_cost` plus ``split_penalty`` ``fit_tolerance``
+    squared per cluster, and moves that lower it are made, the best first, until none is
+    left:
+
+    - merge two neighbouring clusters (nearest contacts closer than ``merge_distance``);
+    - cut the union of two neighbouring clusters into two by a straight line
+      (:func:`best_line_cut`);
+    - cut one cluster into two (only where its cost exceeds one box's price: otherwise no
+      cut can pay for the box it adds).
+
+    Every cluster a move makes must be an object the robot could have measured: at least
+    :data:`_MIN_PART` contacts, contacts on two or more faces, both sides at least
+    2 ``fit_tolerance`` (a single face is no object), and :func:`merge_fragments`'s test
+    (contacts on its faces, no free probe path through it).
+
+    Args:
+        points: `n x 3` contacts (m).
+        dirs: `n x 2` unit probe motion vectors.
+        labels: `n` clusters (>= 0; -1 points are left alone).
+        free_segments: `m x 2 x 3` free probe paths.
+        split_penalty: a box's price in units of ``fit_tolerance`` squared, >= 0.
+        merge_distance: clusters closer than this are neighbours (m).
+        options: ``dome_radius``, ``fit_tolerance``, ``free_margin``,
+            ``min_inlier_fraction``.
+
+    Returns:
+        `n` new labels 0..k-1 (-1 kept).
+    """
+    opts = _options(options)
+    penalty = check_in_range(_as_float(split_penalty, "split_penalty"), "split_penalty",
+                             0.0, math.inf)
+    r, tol = opts["dome_radius"], opts["fit_tolerance"]
+    price = penalty * tol**2
+    labels = np.asarray(labels).copy()
+    xy = points[:, :2]
+    costs: dict[bytes, tuple[float, FaceFit]] = {}
+    cuts: dict[tuple, tuple[float, np.ndarray] | None] = {}
+    plausible: dict[bytes, bool] = {}
+
+    def cost_of(idx: np.ndarray) -> tuple[float, FaceFit]:
+        key = idx.tobytes()
+        if key not in costs:
+            costs[key] = box_cost(points[idx], dirs[idx], r, tol)
+        return costs[key]
+
+    def cut_of(idx: np.ndarray, hints: tuple[float, ...]) -> tuple[float, np.ndarray] | None:
+        key = (idx.tobytes(), hints)
+        if key not in cuts:
+            cuts[key] = best_line_cut(xy[idx], dirs[idx], hints, r, tol)
+        return cuts[key]
+
+    def is_object(idx: np.ndarray) -> bool:
+        key = idx.tobytes()
+        if key not in plausible:
+            fit = cost_of(idx)[1]
+            plausible[key] = bool(
+                len(idx) >= _MIN_PART and fit.faces_seen >= 2 and fit.width >= 2 * tol
+                and _consistent(points[idx], dirs[idx], free_segments, opts)[0])
+        return plausible[key]
+
+    for _ in range(_MAX_MOVES):
+        groups = {int(k): np.flatnonzero(labels == k) for k in np.unique(labels) if k >= 0}
+        keys = sorted(groups)
+        moves: list[tuple[float, list[np.ndarray], list[int]]] = []
+        for a, i in enumerate(keys):
+            for j in keys[a + 1:]:
+                gi, gj = groups[i], groups[j]
+                d = xy[gi][:, None, :] - xy[gj][None, :, :]
+                if np.sqrt((d**2).sum(-1).min()) >= merge_distance:
+                    continue
+                now = cost_of(gi)[0] + cost_of(gj)[0] + 2 * price
+                union = np.sort(np.concatenate([gi, gj]))
+                whole, fit = cost_of(union)
+                if whole + price < now and is_object(union):
+                    moves.append((now - whole - price, [union], [i, j]))
+                hints = (round(cost_of(gi)[1].yaw, 6), round(cost_of(gj)[1].yaw, 6),
+                         round(fit.yaw, 6))
+                cut = cut_of(union, hints)
+                if cut is not None and cut[0] + 2 * price < now:
+                    parts = [union[cut[1]], union[~cut[1]]]
+                    same = {p.tobytes() for p in parts} == {gi.tobytes(), gj.tobytes()}
+                    if not same and all(is_object(p) for p in parts):
+                        moves.append((now - cut[0] - 2 * price, parts, [i, j]))
+        for i in keys:
+            gi = groups[i]
+            whole, fit = cost_of(gi)
+            if whole <= price or len(gi) < 2 * _MIN_PART:
+                continue
+            cut = cut_of(gi, (round(fit.yaw, 6),))
+            if cut is not None and cut[0] + price < whole:
+                parts = [gi[cut[1]], gi[~cut[1]]]
+                if all(is_object(p) for p in parts):
+                    moves.append((whole - cut[0] - price, parts, [i]))
+        if not moves:
+            break
+        _, parts, _old = max(moves, key=lambda m: m[0])
+        top = int(labels.max()) + 1
+        for q, part in enumerate(parts):
+            labels[part] = top + q
+    kept = labels >= 0
+    out = np.full(len(labels), -1)
+    out[kept] = np.unique(labels[kept], return_inverse=True)[1]
+    return out
+
+
 def cluster_tactile(
     points: object,
     directions: object,
@@ -436,6 +689,8 @@ def cluster_tactile(
     min_cluster_size: int = DEFAULT_MIN_CLUSTER_SIZE,
     merge_distance: float = DEFAULT_MERGE_DISTANCE,
     reassign: bool = True,
+    recut: bool = False,
+    split_penalty: float = DEFAULT_SPLIT_PENALTY,
     **options,
 ) -> np.ndarray:
     """Mean-shift clustering of T_W, its fragments merged when one box explains them.
@@ -447,6 +702,9 @@ def cluster_tactile(
        box fits its contacts face by face and no free probe path crosses that box.
     3. With ``reassign``, contacts off their cluster's box move to a neighbour's box they
        lie on (:func:`reassign_points`), and the merge is repeated.
+    3b. With ``recut``, the partition is scored as a whole and re-cut where
+       fewer or other boxes explain the contacts better (:func:`recut_clusters`, with
+       ``split_penalty``): objects side by side closer than the fingertip can enter.
     4. Clusters of fewer than ``min_cluster_size`` points are noise (-1), as in the paper.
 
     Args:
@@ -455,6 +713,8 @@ def cluster_tactile(
         free_segments: `m x 2 x 3` the free probe paths (start, end), or None (no
             free-space check).
         bandwidth, min_cluster_size, merge_distance: see the module's defaults.
+        reassign: move contacts that lie off their cluster's box (step 3).
+        recut, split_penalty: step 3b (:func:`recut_clusters`).
         options: ``dome_radius``, ``fit_tolerance``, ``free_margin``,
             ``min_inlier_fraction`` (see :func:`merge_fragments`).
 
@@ -478,6 +738,8 @@ def cluster_tactile(
         labels = reassign_points(pts, dirs, labels, opts["fit_tolerance"],
                                  opts["dome_radius"])
         labels = merge_fragments(pts, dirs, labels, free, merge_distance, **options)
+    if recut:
+        labels = recut_clusters(pts, dirs, labels, free, split_penalty, merge_distance, **options)
     sizes = np.bincount(labels)
     kept = [k for k in np.argsort(-sizes, kind="stable") if sizes[k] >= min_cluster_size]
     relabel = np.full(len(sizes), -1)
