@@ -129,28 +129,30 @@ class FaceFit:
 
 def _face_offsets(s: np.ndarray, corrected: np.ndarray, visible: np.ndarray, tol: float
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Face offsets, assignments and residuals for a batch of yaws.
+    """Face offsets, assignments and residuals for a batch of yaws (and of point sets).
 
     Args:
-        s: `t x n x 4` projections of the points on each face's outward normal.
+        s: `... x n x 4` projections of the points on each face's outward normal (-inf
+            for a point left out of its set).
         corrected: the same less the dome's offset.
-        visible: `t x n x 4` whether the point's probe could touch the face.
+        visible: `... x n x 4` whether the point's probe could touch the face (False for
+            a point left out).
         tol: residual truncation (m).
 
     Returns:
-        ``(offsets t x 4, residuals t x n, assigned t x n x 4)``.
+        ``(offsets ... x 4, residuals ... x n, assigned ... x n x 4)``.
     """
-    offsets = s.max(axis=1)  # the points' support: the minimum-area rectangle's sides
+    offsets = s.max(axis=-2)  # the points' support: the minimum-area rectangle's sides
     support = offsets.copy()
     for _ in range(_FIT_ITERATIONS):
-        dist = np.where(visible, np.abs(corrected - offsets[:, None, :]), np.inf)
-        best = dist.argmin(axis=2)
-        res = np.take_along_axis(dist, best[..., None], axis=2)[..., 0]
-        assigned = (np.arange(4)[None, None, :] == best[..., None]) & np.isfinite(
-            res)[..., None]
-        w = assigned & (np.abs(corrected - offsets[:, None, :]) <= 2 * tol)
-        wsum = w.sum(axis=1)
-        mean = (w * np.where(w, corrected, 0.0)).sum(axis=1) / np.maximum(wsum, 1)
+        gap = np.abs(corrected - offsets[..., None, :])
+        dist = np.where(visible, gap, np.inf)
+        best = dist.argmin(axis=-1)
+        res = np.take_along_axis(dist, best[..., None], axis=-1)[..., 0]
+        assigned = (np.arange(4) == best[..., None]) & np.isfinite(res)[..., None]
+        w = assigned & (gap <= 2 * tol)
+        wsum = w.sum(axis=-2)
+        mean = np.where(w, corrected, 0.0).sum(axis=-2) / np.maximum(wsum, 1)
         offsets = np.where(wsum > 0, mean, support)
     return offsets, res, assigned
 
@@ -432,7 +434,8 @@ def reassign_points(points: np.ndarray, dirs: np.ndarray, labels: np.ndarray,
 #: ``fit_tolerance`` squared; a contact off every face costs one unit). A partition into
 #: k boxes costs the sum of its boxes' truncated squared residuals plus k times this.
 #: Chosen on the hard study's tuning seeds (200..211, all three families, every strategy;
-#: docs/results/hard/README.md): 2, 3, 4, 6 and 10 tried, 6 the best and 4-10 about level.
+#: docs/results/hard/README.md): 2, 3, 4, 6 and 10 tried (4, 6 and 10 again with the
+#: area's tie-break below), 6 the best and 4-10 about level.
 DEFAULT_SPLIT_PENALTY: float = 6.0
 
 #: Of partitions that explain the contacts equally well, the one with the smaller boxes:
@@ -481,21 +484,10 @@ def subset_costs(xy: np.ndarray, dirs: np.ndarray, yaws: np.ndarray, masks: np.n
     local = xy - xy.mean(axis=0)
     s = np.einsum("nc,tkc->tnk", local, normals)
     dn = np.einsum("nc,tkc->tnk", dirs, normals)
-    corrected = s - dome_radius * (1.0 + dn)
     inside = masks[:, None, :, None]
-    offsets = np.where(inside, s[None], -np.inf).max(axis=2)  # c x t x 4: the support
-    support = offsets.copy()
-    visible = (dn < -_VISIBLE)[None] & inside
-    for _ in range(_FIT_ITERATIONS):
-        gap = np.abs(corrected[None] - offsets[:, :, None, :])
-        dist = np.where(visible, gap, np.inf)
-        best = dist.argmin(axis=3)
-        res = np.take_along_axis(dist, best[..., None], axis=3)[..., 0]
-        w = ((np.arange(4) == best[..., None]) & np.isfinite(res)[..., None]
-             & (gap <= 2 * tol))
-        count = w.sum(axis=2)
-        mean = np.where(w, corrected[None], 0.0).sum(axis=2) / np.maximum(count, 1)
-        offsets = np.where(count > 0, mean, support)
+    offsets, res, _ = _face_offsets(
+        np.where(inside, s[None], -np.inf), (s - dome_radius * (1.0 + dn))[None],
+        (dn < -_VISIBLE)[None] & inside, tol)
     cost = np.minimum(np.nan_to_num(res, posinf=tol), tol) ** 2
     area = (np.maximum(offsets[..., 0] + offsets[..., 2], 0.0)
             * np.maximum(offsets[..., 1] + offsets[..., 3], 0.0))
