@@ -49,6 +49,10 @@ def test_tiny_run_writes_one_file_per_job_resumes_and_reports(e_hard, tmp_path: 
         stop = r["stops"]["0.02"]
         assert 20 <= stop["n_probes"] <= 36
         assert r["final"]["n_true"] == 5
+        # the study localises with the re-cut, and scores its full budget without it too
+        assert r["localisation"]["recut"] is True
+        assert r["final_without_recut"]["n_probes"] == r["final"]["n_probes"]
+        assert r["final_without_recut"]["n_true"] == 5
     rep = out / "report"
     for name in ("curves_touching.png", "report.md", "summary.csv", "curves.csv",
                  "summary.json"):
@@ -58,6 +62,7 @@ def test_tiny_run_writes_one_file_per_job_resumes_and_reports(e_hard, tmp_path: 
     assert e_hard.main(argv) == 0
     assert "2 of 2 jobs already done" in capsys.readouterr().out
     assert [p.stat().st_mtime_ns for p in files] == mtimes
+    assert "without re-cut: scenarios" in (rep / "report.md").read_text()
 
     # the prefix rule: the checkpoint after 2 chosen probes per direction localises what
     # an exploration with a budget of 2 finds
