@@ -631,7 +631,7 @@ def recut_clusters(
     for _ in range(_MAX_MOVES):
         groups = {int(k): np.flatnonzero(labels == k) for k in np.unique(labels) if k >= 0}
         keys = sorted(groups)
-        moves: list[tuple[float, list[np.ndarray], list[int]]] = []
+        moves: list[tuple[float, list[np.ndarray]]] = []  # (the cost it saves, new clusters)
         for a, i in enumerate(keys):
             for j in keys[a + 1:]:
                 gi, gj = groups[i], groups[j]
@@ -642,7 +642,7 @@ def recut_clusters(
                 union = np.sort(np.concatenate([gi, gj]))
                 whole, fit = cost_of(union)
                 if whole + price < now and is_object(union):
-                    moves.append((now - whole - price, [union], [i, j]))
+                    moves.append((now - whole - price, [union]))
                 hints = (round(cost_of(gi)[1].yaw, 6), round(cost_of(gj)[1].yaw, 6),
                          round(fit.yaw, 6))
                 cut = cut_of(union, hints)
@@ -650,7 +650,7 @@ def recut_clusters(
                     parts = [union[cut[1]], union[~cut[1]]]
                     same = {p.tobytes() for p in parts} == {gi.tobytes(), gj.tobytes()}
                     if not same and all(is_object(p) for p in parts):
-                        moves.append((now - cut[0] - 2 * price, parts, [i, j]))
+                        moves.append((now - cut[0] - 2 * price, parts))
         for i in keys:
             gi = groups[i]
             whole, fit = cost_of(gi)
@@ -660,10 +660,10 @@ def recut_clusters(
             if cut is not None and cut[0] + price < whole:
                 parts = [gi[cut[1]], gi[~cut[1]]]
                 if all(is_object(p) for p in parts):
-                    moves.append((whole - cut[0] - price, parts, [i]))
+                    moves.append((whole - cut[0] - price, parts))
         if not moves:
             break
-        _, parts, _old = max(moves, key=lambda m: m[0])
+        _, parts = max(moves, key=lambda m: m[0])
         top = int(labels.max()) + 1
         for q, part in enumerate(parts):
             labels[part] = top + q
