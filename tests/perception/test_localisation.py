@@ -720,7 +720,7 @@ def test_box_cost_truncates_each_contact_at_the_tolerance():
     # exactly tol^2, whatever its distance.
     for depth in (0.025, 0.040):
         extra = np.vstack([xy, [[-l / 2 + depth, 0.0]]])
-        cost, _ = loc.box_cost(extra, names + ["X+"])
+        cost, _ = loc.box_cost(extra, [*names, "X+"])
         assert cost - base == pytest.approx(tol**2, rel=1e-9)
 
 
