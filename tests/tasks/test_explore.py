@@ -171,7 +171,7 @@ def test_well_separated_scene_is_localised_by_touch() -> None:
 
 def test_recut_option_localises_a_pair_side_by_side_on_the_robot() -> None:
     # The hard study's close-pair scene of tuning seed 205: wood_block (140 x 60 mm) and
-    # wood_block_ribbed (180 x 50 mm) side by side, 13 mm apart; the paper's budgets and
+    # wood_block_ribbed (180 x 50 mm) side by side, 18.5 mm apart; the paper's budgets and
     # grids. Without the re-cut the pair comes out as two near-square boxes across both.
     from tactgp.tasks.from_config import localisation_settings
     from tactgp.tasks.scene_families import family_scene

@@ -77,6 +77,12 @@ _YAW_FINE_STEP = math.radians(0.1)
 _FIT_ITERATIONS = 4
 
 
+def _truncated_squares(residuals: np.ndarray, tol: float) -> np.ndarray:
+    """min(residual, ``tol``) squared; a residual of inf (no face the contact's probe could
+    touch) counts as ``tol``."""
+    return np.minimum(np.nan_to_num(residuals, posinf=tol), tol) ** 2
+
+
 def _direction_vectors(directions: object, n: int) -> np.ndarray:
     """`n x 2` unit XY vectors of the probe motion, from names or vectors."""
     arr = np.asarray(directions)
@@ -208,8 +214,7 @@ def fit_box_faces(
         visible = dn < -_VISIBLE
         corrected = s - r * (1.0 + dn)
         offsets, res, assigned = _face_offsets(s, corrected, visible, tol)
-        cost = np.minimum(np.nan_to_num(res, posinf=tol), tol) ** 2
-        return cost.sum(axis=1), offsets, res, assigned
+        return _truncated_squares(res, tol).sum(axis=1), offsets, res, assigned
 
     coarse = np.arange(0.0, math.pi / 2, _YAW_STEP)
     cost, *_ = evaluate(coarse)
@@ -280,9 +285,12 @@ def free_space_violations(
     return int(np.sum(length > 1e-6))
 
 
-def _consistent(points: np.ndarray, dirs: np.ndarray, free: np.ndarray, options: dict
-                ) -> tuple[bool, FaceFit]:
-    fit = fit_box_faces(points, dirs, options["dome_radius"], options["fit_tolerance"])
+def _consistent(points: np.ndarray, dirs: np.ndarray, free: np.ndarray, options: dict,
+                fit: FaceFit | None = None) -> tuple[bool, FaceFit]:
+    """Whether one box explains the points (``fit``: their :func:`fit_box_faces` with the
+    options' dome radius and tolerance, when already made)."""
+    if fit is None:
+        fit = fit_box_faces(points, dirs, options["dome_radius"], options["fit_tolerance"])
     inliers = float(np.mean(fit.residuals <= options["fit_tolerance"]))
     bad = free_space_violations(fit, free, float(points[:, 2].max()), options["free_margin"])
     return (bad == 0 and inliers >= options["min_inlier_fraction"]), fit
@@ -488,7 +496,7 @@ def subset_costs(xy: np.ndarray, dirs: np.ndarray, yaws: np.ndarray, masks: np.n
     offsets, res, _ = _face_offsets(
         np.where(inside, s[None], -np.inf), (s - dome_radius * (1.0 + dn))[None],
         (dn < -_VISIBLE)[None] & inside, tol)
-    cost = np.minimum(np.nan_to_num(res, posinf=tol), tol) ** 2
+    cost = _truncated_squares(res, tol)
     area = (np.maximum(offsets[..., 0] + offsets[..., 2], 0.0)
             * np.maximum(offsets[..., 1] + offsets[..., 3], 0.0))
     return np.where(masks[:, None, :], cost, 0.0).sum(axis=2) + _area_cost(area, tol)
@@ -505,8 +513,7 @@ def box_cost(points: np.ndarray, dirs: np.ndarray, dome_radius: float = DEFAULT_
     ``fit_tolerance``) squared of :func:`fit_box_faces`, plus the tie-break's price of its
     area (:data:`_AREA_PRICE`) (m^2); and the fit."""
     fit = fit_box_faces(points, dirs, dome_radius, fit_tolerance)
-    res = np.nan_to_num(fit.residuals, posinf=fit_tolerance)
-    cost = np.sum(np.minimum(res, fit_tolerance) ** 2)
+    cost = np.sum(_truncated_squares(fit.residuals, fit_tolerance))
     return float(cost + _area_cost(fit.length * fit.width, fit_tolerance)), fit
 
 
@@ -606,6 +613,14 @@ def recut_clusters(
     costs: dict[bytes, tuple[float, FaceFit]] = {}
     cuts: dict[tuple, tuple[float, np.ndarray] | None] = {}
     plausible: dict[bytes, bool] = {}
+    gaps: dict[tuple[bytes, bytes], float] = {}
+
+    def gap_of(gi: np.ndarray, gj: np.ndarray) -> float:
+        key = (gi.tobytes(), gj.tobytes())
+        if key not in gaps:
+            d = xy[gi][:, None, :] - xy[gj][None, :, :]
+            gaps[key] = float(np.sqrt((d**2).sum(-1).min()))
+        return gaps[key]
 
     def cost_of(idx: np.ndarray) -> tuple[float, FaceFit]:
         key = idx.tobytes()
@@ -625,7 +640,7 @@ def recut_clusters(
             fit = cost_of(idx)[1]
             plausible[key] = bool(
                 len(idx) >= _MIN_PART and fit.faces_seen >= 2 and fit.width >= 2 * tol
-                and _consistent(points[idx], dirs[idx], free_segments, opts)[0])
+                and _consistent(points[idx], dirs[idx], free_segments, opts, fit)[0])
         return plausible[key]
 
     for _ in range(_MAX_MOVES):
@@ -635,8 +650,7 @@ def recut_clusters(
         for a, i in enumerate(keys):
             for j in keys[a + 1:]:
                 gi, gj = groups[i], groups[j]
-                d = xy[gi][:, None, :] - xy[gj][None, :, :]
-                if np.sqrt((d**2).sum(-1).min()) >= merge_distance:
+                if gap_of(gi, gj) >= merge_distance:
                     continue
                 now = cost_of(gi)[0] + cost_of(gj)[0] + 2 * price
                 union = np.sort(np.concatenate([gi, gj]))
