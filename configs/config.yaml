@@ -114,6 +114,8 @@ localisation:
                         # were measured without it and have not been re-run with it
   split_penalty: 6.0    # the re-cut's price of one more box (fit_tolerance^2 units), chosen
                         # on the hard study's tuning seeds
+  recut_distance: 0.2   # the re-cut's clusters closer than this (m) are neighbours, chosen
+                        # there too
 
 # Active learning of the localised objects (Algorithm 2, docs/method.md section 3): the demo's
 # second stage. The budget counts the one-shot start (K properties x N objects); the

@@ -60,6 +60,7 @@ from tactgp.perception.localisation.tactile import (
     DEFAULT_FREE_MARGIN,
     DEFAULT_MERGE_DISTANCE,
     DEFAULT_MIN_INLIER_FRACTION,
+    DEFAULT_RECUT_DISTANCE,
     DEFAULT_SPLIT_PENALTY,
     DIRECTION_VECTORS,
     FaceFit,
@@ -91,6 +92,7 @@ def localise(
     merge_distance: float = DEFAULT_MERGE_DISTANCE,
     recut: bool = False,
     split_penalty: float = DEFAULT_SPLIT_PENALTY,
+    recut_distance: float = DEFAULT_RECUT_DISTANCE,
     return_labels: bool = False,
     **options,
 ) -> list[ObjectEstimate] | tuple[list[ObjectEstimate], np.ndarray]:
@@ -122,6 +124,7 @@ def localise(
             contacts better (:func:`recut_clusters`; objects side by side closer
             than the fingertip can enter).
         split_penalty: its price of one more box (:data:`DEFAULT_SPLIT_PENALTY`).
+        recut_distance: its neighbour distance (:data:`DEFAULT_RECUT_DISTANCE`).
         return_labels: also return the cluster label of every point (-1 for noise).
         options: ``dome_radius``, ``fit_tolerance``, ``free_margin``,
             ``min_inlier_fraction``.
@@ -143,7 +146,8 @@ def localise(
     dirs = _direction_vectors(directions, len(pts))
     labels = cluster_tactile(pts, dirs, free_segments, bw, min_cluster_size, merge_distance,
                              recut=bool(recut),
-                             split_penalty=split_penalty, **options)
+                             split_penalty=split_penalty, recut_distance=recut_distance,
+                             **options)
     opts = _options(options)
     estimates = [face_box(pts[labels == k], dirs[labels == k], table_z, opts["dome_radius"],
                           opts["fit_tolerance"])
@@ -161,6 +165,7 @@ __all__ = [
     "DEFAULT_MERGE_DISTANCE",
     "DEFAULT_MIN_CLUSTER_SIZE",
     "DEFAULT_MIN_INLIER_FRACTION",
+    "DEFAULT_RECUT_DISTANCE",
     "DEFAULT_SPLIT_PENALTY",
     "DIRECTION_VECTORS",
     "SQUARE_TOLERANCE",

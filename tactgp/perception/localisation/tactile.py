@@ -452,6 +452,14 @@ DEFAULT_SPLIT_PENALTY: float = 6.0
 #: the gap into its neighbour at no other cost, and such a partition would tie.
 _AREA_PRICE = 0.1
 
+#: The re-cut's neighbours: clusters whose nearest contacts are closer than this (m). Wider
+#: than the merge's :data:`DEFAULT_MERGE_DISTANCE`: where mean-shift cuts a pair side by
+#: side across both objects, the pieces can be the pair's two ends, each holding both
+#: objects' end faces, with the length of a bar between them (a 200 mm bar touched at its
+#: ends only). Chosen on the hard study's tuning seeds (docs/results/hard/README.md):
+#: 0.125 (the merge's), 0.2 and 0.3 tried; 0.2 and 0.3 equal and the best.
+DEFAULT_RECUT_DISTANCE: float = 0.2
+
 #: A re-cut never makes a cluster of fewer contacts than this.
 _MIN_PART = 5
 #: Cuts are tried only between contacts whose projections on the cut's normal are at least
@@ -567,7 +575,7 @@ def recut_clusters(
     labels: np.ndarray,
     free_segments: np.ndarray,
     split_penalty: float = DEFAULT_SPLIT_PENALTY,
-    merge_distance: float = DEFAULT_MERGE_DISTANCE,
+    recut_distance: float = DEFAULT_RECUT_DISTANCE,
     **options,
 ) -> np.ndarray:
     """Re-partition clusters where fewer or different boxes explain the contacts better.
@@ -579,7 +587,7 @@ def recut_clusters(
     squared per cluster, and moves that lower it are made, the best first, until none is
     left:
 
-    - merge two neighbouring clusters (nearest contacts closer than ``merge_distance``);
+    - merge two neighbouring clusters (nearest contacts closer than ``recut_distance``);
     - cut the union of two neighbouring clusters into two by a straight line
       (:func:`best_line_cut`);
     - cut one cluster into two (only where its cost exceeds one box's price: otherwise no
@@ -596,7 +604,7 @@ def recut_clusters(
         labels: `n` clusters (>= 0; -1 points are left alone).
         free_segments: `m x 2 x 3` free probe paths.
         split_penalty: a box's price in units of ``fit_tolerance`` squared, >= 0.
-        merge_distance: clusters closer than this are neighbours (m).
+        recut_distance: clusters closer than this are neighbours (m), > 0.
         options: ``dome_radius``, ``fit_tolerance``, ``free_margin``,
             ``min_inlier_fraction``.
 
@@ -606,6 +614,8 @@ def recut_clusters(
     opts = _options(options)
     penalty = check_in_range(_as_float(split_penalty, "split_penalty"), "split_penalty",
                              0.0, math.inf)
+    reach = check_in_range(_as_float(recut_distance, "recut_distance"), "recut_distance",
+                           0.0, math.inf, lo_open=True)
     r, tol = opts["dome_radius"], opts["fit_tolerance"]
     price = penalty * tol**2
     labels = np.asarray(labels).copy()
@@ -650,7 +660,7 @@ def recut_clusters(
         for a, i in enumerate(keys):
             for j in keys[a + 1:]:
                 gi, gj = groups[i], groups[j]
-                if gap_of(gi, gj) >= merge_distance:
+                if gap_of(gi, gj) >= reach:
                     continue
                 now = cost_of(gi)[0] + cost_of(gj)[0] + 2 * price
                 union = np.sort(np.concatenate([gi, gj]))
@@ -697,6 +707,7 @@ def cluster_tactile(
     reassign: bool = True,
     recut: bool = False,
     split_penalty: float = DEFAULT_SPLIT_PENALTY,
+    recut_distance: float = DEFAULT_RECUT_DISTANCE,
     **options,
 ) -> np.ndarray:
     """Mean-shift clustering of T_W, its fragments merged when one box explains them.
@@ -710,7 +721,8 @@ def cluster_tactile(
        lie on (:func:`reassign_points`), and the merge is repeated.
     3b. With ``recut``, the partition is scored as a whole and re-cut where
        fewer or other boxes explain the contacts better (:func:`recut_clusters`, with
-       ``split_penalty``): objects side by side closer than the fingertip can enter.
+       ``split_penalty`` and ``recut_distance``): objects side by side closer than the
+       fingertip can enter.
     4. Clusters of fewer than ``min_cluster_size`` points are noise (-1), as in the paper.
 
     Args:
@@ -720,7 +732,7 @@ def cluster_tactile(
             free-space check).
         bandwidth, min_cluster_size, merge_distance: see the module's defaults.
         reassign: move contacts that lie off their cluster's box (step 3).
-        recut, split_penalty: step 3b (:func:`recut_clusters`).
+        recut, split_penalty, recut_distance: step 3b (:func:`recut_clusters`).
         options: ``dome_radius``, ``fit_tolerance``, ``free_margin``,
             ``min_inlier_fraction`` (see :func:`merge_fragments`).
 
@@ -745,7 +757,8 @@ def cluster_tactile(
                                  opts["dome_radius"])
         labels = merge_fragments(pts, dirs, labels, free, merge_distance, **options)
     if recut:
-        labels = recut_clusters(pts, dirs, labels, free, split_penalty, merge_distance, **options)
+        labels = recut_clusters(pts, dirs, labels, free, split_penalty, recut_distance,
+                                **options)
     sizes = np.bincount(labels)
     kept = [k for k in np.argsort(-sizes, kind="stable") if sizes[k] >= min_cluster_size]
     relabel = np.full(len(sizes), -1)
