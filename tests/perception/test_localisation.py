@@ -742,3 +742,42 @@ def test_recut_bad_penalty_names_the_value(penalty):
     with pytest.raises(InvalidInputError, match="split_penalty"):
         loc.localise(pts, directions=names, free_segments=free, recut=True,
                      split_penalty=penalty)
+
+
+def ends_only_pair():
+    """A 260 x 45 mm bar (y 370.5..415.5 mm) and a 200 x 70 mm block (y 433..503 mm) side
+    by side at yaw 0, 17.5 mm apart, touched head-on on their end faces and near the ends
+    of their outer long faces only; and those contacts cut across both objects into west
+    and east ends, as mean-shift cut such a pair on the hard study's tuning seed 214."""
+    bar = [((0.084, 0.38), "X+"), ((0.084, 0.40), "X+"), ((0.344, 0.38), "X-"),
+           ((0.344, 0.40), "X-"), ((0.12, 0.3705), "Y+"), ((0.30, 0.3705), "Y+")]
+    block = [((0.109, 0.45), "X+"), ((0.109, 0.49), "X+"), ((0.309, 0.45), "X-"),
+             ((0.309, 0.49), "X-"), ((0.12, 0.503), "Y-"), ((0.30, 0.503), "Y-")]
+    xy = np.array([p for p, _ in bar + block])
+    names = [n for _, n in bar + block]
+    pts = np.column_stack([xy, np.full(len(xy), 0.03)])
+    return pts, names, np.repeat([0, 1], 6), (xy[:, 0] > 0.2).astype(int)
+
+
+def test_recut_pairs_the_two_ends_of_a_pair_cut_across():
+    # The two ends' nearest contacts are 180 mm apart: beyond the merge's 125 mm, within
+    # the re-cut's 200 mm. Each end holds both objects' end faces, 25 mm apart along X, so
+    # one box explains neither (about 1.3 tol^2 each); cut along the pair, the union is
+    # the two objects, explained exactly.
+    pts, names, owner, ends = ends_only_pair()
+    dirs = np.array([loc.DIRECTION_VECTORS[n] for n in names])
+    free = np.zeros((0, 2, 3))
+    assert loc.DEFAULT_RECUT_DISTANCE == pytest.approx(0.2)
+    labels = loc.recut_clusters(pts, dirs, ends, free)
+    assert adjusted_rand_score(owner, labels) == pytest.approx(1.0)
+    # with the merge's distance the two ends are no neighbours, and are left as they were
+    near = loc.recut_clusters(pts, dirs, ends, free, recut_distance=loc.DEFAULT_MERGE_DISTANCE)
+    assert adjusted_rand_score(ends, near) == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("distance", [0.0, -0.1, float("nan"), "far"])
+def test_recut_bad_distance_names_the_value(distance):
+    pts, names, _, free = tactile_scan(SCENE_3, 0)
+    with pytest.raises(InvalidInputError, match="recut_distance"):
+        loc.localise(pts, directions=names, free_segments=free, recut=True,
+                     recut_distance=distance)

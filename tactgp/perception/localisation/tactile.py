@@ -591,7 +591,11 @@ def recut_clusters(
     - cut the union of two neighbouring clusters into two by a straight line
       (:func:`best_line_cut`);
     - cut one cluster into two (only where its cost exceeds one box's price: otherwise no
-      cut can pay for the box it adds).
+      cut can pay for the box it adds);
+    - share one cluster out among two or more of its neighbours, each contact to the
+      neighbour with a box face nearest it (one its probe could have touched): a cluster
+      made of the contacts of two objects, on the faces that face each other, or a
+      piece of one object that mean-shift cut off with a neighbour's contacts.
 
     Every cluster a move makes must be an object the robot could have measured: at least
     :data:`_MIN_PART` contacts, contacts on two or more faces, both sides at least
@@ -685,6 +689,23 @@ def recut_clusters(
                 parts = [gi[cut[1]], gi[~cut[1]]]
                 if all(is_object(p) for p in parts):
                     moves.append((whole - cut[0] - price, parts))
+        for i in keys:
+            gi = groups[i]
+            near = [j for j in keys if j != i and gap_of(gi, groups[j]) < reach]
+            if len(near) < 2:  # one neighbour: that is the merge above
+                continue
+            # each contact to the neighbour whose box has a face nearest it (one it could
+            # have touched)
+            to = np.stack([_face_distances(xy[gi], dirs[gi], cost_of(groups[j])[1])
+                           for j in near]).argmin(axis=0)
+            takers = [q for q in range(len(near)) if np.any(to == q)]
+            if len(takers) < 2:
+                continue
+            parts = [np.sort(np.concatenate([groups[near[q]], gi[to == q]])) for q in takers]
+            now = cost_of(gi)[0] + sum(cost_of(groups[near[q]])[0] for q in takers) + price
+            after = sum(cost_of(p)[0] for p in parts)
+            if after < now and all(is_object(p) for p in parts):
+                moves.append((now - after, parts))
         if not moves:
             break
         _, parts = max(moves, key=lambda m: m[0])
