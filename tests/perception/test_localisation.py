@@ -781,3 +781,21 @@ def test_recut_bad_distance_names_the_value(distance):
     with pytest.raises(InvalidInputError, match="recut_distance"):
         loc.localise(pts, directions=names, free_segments=free, recut=True,
                      recut_distance=distance)
+
+
+def test_recut_shares_out_a_cluster_bridging_two_objects():
+    # Two 200 x 40 mm bars end to end, 80 mm apart (a probe line runs through the gap).
+    # The north-face contacts within 100 mm of the gap, of both bars, given as a third
+    # cluster: one face line of 200 mm, 2 mm wide, as mean-shift can leave a fragment that
+    # spans a gap. No merge takes it (each union with a bar would cover the free probe
+    # path through the gap) and no cut makes objects of it (one face); shared out, each
+    # contact to the bar whose north face it lies on, it is the two bars.
+    boxes = np.array([[0.18, 0.50, 0.20, 0.04, 0.06, 0.0], [0.46, 0.50, 0.20, 0.04, 0.08, 0.0]])
+    pts, names, owners, free = tactile_scan(boxes, 0)
+    bridge = (names == "Y-") & (np.abs(pts[:, 0] - 0.32) < 0.10)
+    labels = np.where(bridge, 2, owners)
+    dirs = np.array([loc.DIRECTION_VECTORS[n] for n in names])
+    assert loc.box_cost(pts[bridge], dirs[bridge])[1].width < 2 * loc.DEFAULT_FIT_TOLERANCE
+    assert set(owners[bridge]) == {0, 1}
+    out = loc.recut_clusters(pts, dirs, labels, free)
+    assert adjusted_rand_score(owners, out) == pytest.approx(1.0)
