@@ -457,7 +457,7 @@ _AREA_PRICE = 0.1
 #: side across both objects, the pieces can be the pair's two ends, each holding both
 #: objects' end faces, with the length of a bar between them (a 200 mm bar touched at its
 #: ends only). Chosen on the hard study's tuning seeds (docs/results/hard/README.md):
-#: 0.125 (the merge's), 0.2 and 0.3 tried; 0.2 and 0.3 equal and the best.
+#: 0.125 (the merge's), 0.2 and 0.3 tried (0.3 on seeds 212..241 only, equal to 0.2).
 DEFAULT_RECUT_DISTANCE: float = 0.2
 
 #: A re-cut never makes a cluster of fewer contacts than this.
