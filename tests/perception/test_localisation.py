@@ -736,12 +736,15 @@ def test_subset_costs_agree_with_one_fit_at_a_time():
         assert batched[0, 0] == pytest.approx(cost, rel=1e-9, abs=1e-15)
 
 
-@pytest.mark.parametrize("penalty", [-1.0, float("nan"), "high"])
-def test_recut_bad_penalty_names_the_value(penalty):
+@pytest.mark.parametrize(("option", "value"), [
+    ("split_penalty", -1.0), ("split_penalty", float("nan")), ("split_penalty", "high"),
+    ("recut_distance", 0.0), ("recut_distance", -0.1), ("recut_distance", float("nan")),
+    ("recut_distance", "far")])
+def test_recut_bad_setting_names_itself(option, value):
     pts, names, _, free = tactile_scan(SCENE_3, 0)
-    with pytest.raises(InvalidInputError, match="split_penalty"):
+    with pytest.raises(InvalidInputError, match=option):
         loc.localise(pts, directions=names, free_segments=free, recut=True,
-                     split_penalty=penalty)
+                     **{option: value})
 
 
 def ends_only_pair():
@@ -773,14 +776,6 @@ def test_recut_pairs_the_two_ends_of_a_pair_cut_across():
     # with the merge's distance the two ends are no neighbours, and are left as they were
     near = loc.recut_clusters(pts, dirs, ends, free, recut_distance=loc.DEFAULT_MERGE_DISTANCE)
     assert adjusted_rand_score(ends, near) == pytest.approx(1.0)
-
-
-@pytest.mark.parametrize("distance", [0.0, -0.1, float("nan"), "far"])
-def test_recut_bad_distance_names_the_value(distance):
-    pts, names, _, free = tactile_scan(SCENE_3, 0)
-    with pytest.raises(InvalidInputError, match="recut_distance"):
-        loc.localise(pts, directions=names, free_segments=free, recut=True,
-                     recut_distance=distance)
 
 
 def test_recut_shares_out_a_cluster_bridging_two_objects():
