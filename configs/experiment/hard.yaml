@@ -30,7 +30,8 @@ explore:
   stop_threshold: 0.0
 
 # the localisation with the re-cut (perception/localisation/tactile.py recut_clusters),
-# chosen on the tuning seeds 200..211; every job also scores its full budget without it
+# chosen on the tuning seeds 200..211 and 212..241; every job also scores its full
+# budget without it
 localisation:
   recut: true
 

@@ -751,7 +751,8 @@ def ends_only_pair():
     """A 260 x 45 mm bar (y 370.5..415.5 mm) and a 200 x 70 mm block (y 433..503 mm) side
     by side at yaw 0, 17.5 mm apart, touched head-on on their end faces and near the ends
     of their outer long faces only; and those contacts cut across both objects into west
-    and east ends, as mean-shift cut such a pair on the hard study's tuning seed 214."""
+    and east ends, as mean-shift cut such a pair on the hard study's tuning seed 214 (where
+    each half's few contacts also fit a slanted box, and the scene is still lost)."""
     bar = [((0.084, 0.38), "X+"), ((0.084, 0.40), "X+"), ((0.344, 0.38), "X-"),
            ((0.344, 0.40), "X-"), ((0.12, 0.3705), "Y+"), ((0.30, 0.3705), "Y+")]
     block = [((0.109, 0.45), "X+"), ((0.109, 0.49), "X+"), ((0.309, 0.45), "X-"),

@@ -627,10 +627,10 @@ def recut_clusters(
     costs: dict[bytes, tuple[float, FaceFit]] = {}
     cuts: dict[tuple, tuple[float, np.ndarray] | None] = {}
     plausible: dict[bytes, bool] = {}
-    gaps: dict[tuple[bytes, bytes], float] = {}
+    gaps: dict[tuple[bytes, ...], float] = {}
 
     def gap_of(gi: np.ndarray, gj: np.ndarray) -> float:
-        key = (gi.tobytes(), gj.tobytes())
+        key = tuple(sorted((gi.tobytes(), gj.tobytes())))
         if key not in gaps:
             d = xy[gi][:, None, :] - xy[gj][None, :, :]
             gaps[key] = float(np.sqrt((d**2).sum(-1).min()))
@@ -660,12 +660,12 @@ def recut_clusters(
     for _ in range(_MAX_MOVES):
         groups = {int(k): np.flatnonzero(labels == k) for k in np.unique(labels) if k >= 0}
         keys = sorted(groups)
+        near = {i: [j for j in keys if j != i and gap_of(groups[i], groups[j]) < reach]
+                for i in keys}
         moves: list[tuple[float, list[np.ndarray]]] = []  # (the cost it saves, new clusters)
-        for a, i in enumerate(keys):
-            for j in keys[a + 1:]:
+        for i in keys:
+            for j in (j for j in near[i] if j > i):
                 gi, gj = groups[i], groups[j]
-                if gap_of(gi, gj) >= reach:
-                    continue
                 now = cost_of(gi)[0] + cost_of(gj)[0] + 2 * price
                 union = np.sort(np.concatenate([gi, gj]))
                 whole, fit = cost_of(union)
@@ -690,19 +690,20 @@ def recut_clusters(
                 if all(is_object(p) for p in parts):
                     moves.append((whole - cut[0] - price, parts))
         for i in keys:
-            gi = groups[i]
-            near = [j for j in keys if j != i and gap_of(gi, groups[j]) < reach]
-            if len(near) < 2:  # one neighbour: that is the merge above
+            gi, others = groups[i], near[i]
+            if len(others) < 2:  # one neighbour: that is the merge above
                 continue
             # each contact to the neighbour whose box has a face nearest it (one it could
             # have touched)
             to = np.stack([_face_distances(xy[gi], dirs[gi], cost_of(groups[j])[1])
-                           for j in near]).argmin(axis=0)
-            takers = [q for q in range(len(near)) if np.any(to == q)]
+                           for j in others]).argmin(axis=0)
+            takers = [q for q in range(len(others)) if np.any(to == q)]
             if len(takers) < 2:
                 continue
-            parts = [np.sort(np.concatenate([groups[near[q]], gi[to == q]])) for q in takers]
-            now = cost_of(gi)[0] + sum(cost_of(groups[near[q]])[0] for q in takers) + price
+            parts = [np.sort(np.concatenate([groups[others[q]], gi[to == q]]))
+                     for q in takers]
+            now = (cost_of(gi)[0] + sum(cost_of(groups[others[q]])[0] for q in takers)
+                   + price)
             after = sum(cost_of(p)[0] for p in parts)
             if after < now and all(is_object(p) for p in parts):
                 moves.append((now - after, parts))
