@@ -67,6 +67,7 @@ from tactgp.robot.kinematics import (
     ArmToolDriver,
     wrap_near,
 )
+from tactgp.robot.repeatability import RepeatableTool
 from tactgp.robot.sensors import SensorConfig, SensorModel
 from tactgp.robot.signals import FINGERS, ProbeSignals
 from tactgp.robot.sim import check_placement
@@ -373,9 +374,15 @@ def _probe_line(world: World, direction: str | np.ndarray, start: np.ndarray,
     onset_level = cfg.onset(sensor.config)
 
     arm_path = None
-    if isinstance(world.tool, ArmToolDriver):
+    # The arm behind the repeatability wrapper too: its visit's offset shifts the whole
+    # joint path (the wrapper's set_target would solve every tick nearest the last
+    # targets instead, without the path's continuity or the servos' feed-forward).
+    tool = world.tool
+    repeatable = isinstance(tool, RepeatableTool)
+    if isinstance(tool.inner if repeatable else tool, ArmToolDriver):
+        off = tool.new_visit() if repeatable else np.zeros(3)
         n = int(np.ceil(width / cfg.path_resolution)) + 1
-        arm_path = ProbeJointPath(world.kinematics, direction, start, target, n)
+        arm_path = ProbeJointPath(world.kinematics, direction, start + off, target + off, n)
         world.tool.set_joints(arm_path[0], PROBE_BRANCH)
     else:
         world.place_wrist(*probing_wrist_pose(d, start))

@@ -51,9 +51,16 @@ class RepeatableTool:
         self.rng = np.random.default_rng(seed)
         self.offset = np.zeros(3)
 
+    def new_visit(self) -> np.ndarray:
+        """Draw a new visit's offset (m) and return it: for a caller that places the arm
+        itself, by joints solved for the commanded pose shifted by it (a probe's joint
+        path, :class:`tactgp.robot.probe.ProbeJointPath`)."""
+        self.offset = self.rng.normal(0.0, self.sigma, 3) if self.sigma > 0 else np.zeros(3)
+        return self.offset.copy()
+
     def reset(self, position: np.ndarray, quat: np.ndarray) -> None:
         """A new visit: draw its offset, and place the wrist there at once."""
-        self.offset = self.rng.normal(0.0, self.sigma, 3) if self.sigma > 0 else np.zeros(3)
+        self.new_visit()
         self.inner.reset(np.asarray(position, dtype=float) + self.offset, quat)
 
     def set_target(self, position: np.ndarray, quat: np.ndarray) -> None:

@@ -58,3 +58,24 @@ def test_the_profiles_arm(tmp_path, monkeypatch):
         profile_mod.load_profile("bad")
     with pytest.raises(ConfigError, match=r"unknown settings \['speed'\]"):
         profile_mod.load_profile("odd")
+
+
+def test_a_probe_follows_its_joint_path_shifted_by_the_visits_offset():
+    """Behind the repeatability wrapper the dynamic probe still drives the arm along its
+    joint path with the servos' feed-forward: at the contact the leading point is on the
+    commanded line shifted by the visit's offset, to within 0.05 mm across it (solved
+    tick by tick through the wrapper, without the feed-forward, it sagged 0.17 mm here
+    under the hand's weight)."""
+    rp = 0.001  # exaggerated, as above
+    robot = TactileRobot(Scene([PlacedObject("glass_block", (0.3, 0.5), 0.0)]), seed=3,
+                         arm_repeatability=rp)
+    tool = robot.world.tool
+    offsets = []
+    for _ in range(3):
+        sig = robot.probe("X+", np.array([0.5, 0.03]), mode="dynamic")
+        assert sig.contact is not None and sig.finger == "A"
+        off = tool.offset.copy()
+        offsets.append(off)
+        across = (sig.contact - sig.start)[1:] - off[1:]  # y and z: across the X+ line
+        assert np.all(np.abs(across) < 5e-5), (across, off)
+    assert len({tuple(np.round(o, 9)) for o in offsets}) == 3  # a new visit each probe
