@@ -67,7 +67,7 @@ from tactgp.robot.kinematics import (
     ArmToolDriver,
     wrap_near,
 )
-from tactgp.robot.repeatability import RepeatableTool
+from tactgp.robot.repeatability import RepeatableTool, visit_offset
 from tactgp.robot.sensors import SensorConfig, SensorModel
 from tactgp.robot.signals import FINGERS, ProbeSignals
 from tactgp.robot.sim import check_placement
@@ -376,16 +376,21 @@ def _probe_line(world: World, direction: str | np.ndarray, start: np.ndarray,
     arm_path = None
     # The arm behind the repeatability wrapper too: its visit's offset shifts the whole
     # joint path (the wrapper's set_target would solve every tick nearest the last
-    # targets instead, without the path's continuity or the servos' feed-forward).
+    # targets instead, without the path's continuity or the servos' feed-forward). The
+    # robot does not know the offset: its encoders' forward kinematics put the fingertips
+    # where it commanded them: the true positions minus the offset.
     tool = world.tool
     repeatable = isinstance(tool, RepeatableTool)
+    off = np.zeros(3)
     if isinstance(tool.inner if repeatable else tool, ArmToolDriver):
-        off = tool.new_visit() if repeatable else np.zeros(3)
+        if repeatable:
+            off = tool.new_visit()
         n = int(np.ceil(width / cfg.path_resolution)) + 1
         arm_path = ProbeJointPath(world.kinematics, direction, start + off, target + off, n)
         world.tool.set_joints(arm_path[0], PROBE_BRANCH)
     else:
-        world.place_wrist(*probing_wrist_pose(d, start))
+        world.place_wrist(*probing_wrist_pose(d, start))  # a wrapper's reset: a new visit
+        off = visit_offset(tool)
     hand.set_posture(sim.data, gripper_mod.PROBING_POSTURE)
     sim.forward()
     if check:  # a line inside the workspace may start where the hand meets something
@@ -420,7 +425,8 @@ def _probe_line(world: World, direction: str | np.ndarray, start: np.ndarray,
             world.tool.set_target(*probing_wrist_pose(d, start + s * d))
 
     # Per sample: the time, every finger's reading and, while approaching, the tip sites'
-    # positions (the encoders' forward kinematics: where each dome was at that sample).
+    # positions as the robot knows them (the encoders' forward kinematics: where each
+    # dome was at that sample, less the visit's offset the robot cannot see).
     times: list[float] = []
     forces: list[np.ndarray] = []
     tips: list[np.ndarray] = []
@@ -460,7 +466,7 @@ def _probe_line(world: World, direction: str | np.ndarray, start: np.ndarray,
         s = min(cfg.speed * (data.time - t0 + dt), width)
         command(s, cfg.speed)
         f = tick()
-        tips.append(site_xpos[site_index].copy())
+        tips.append(site_xpos[site_index] - off)
         a, b, c, e, g, k, m, p, q = f.ravel().tolist()
         if a * a + b * b + c * c > threshold2 or e * e + g * g + k * k > threshold2 or (
                 m * m + p * p + q * q > threshold2):

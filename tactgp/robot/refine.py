@@ -52,6 +52,7 @@ from tactgp.robot.actions.runner import (
     start_action,
 )
 from tactgp.robot.gripper import GripperHandles
+from tactgp.robot.repeatability import visit_offset
 from tactgp.robot.sensors import SensorModel
 from tactgp.robot.signals import FINGERS, ActionSignals, ObjectEstimate
 from tactgp.robot.sim import Sim, ToolDriver
@@ -153,11 +154,14 @@ def refine_estimate(
     signals = run.recorder.signals("refine", {})
     end = signals.phases["touch"][1]
     force = np.linalg.norm(signals.forces[:, :, start:end], axis=1)
+    # where the robot knows its fingertips were: the simulated sites less the visit's
+    # offset from the commanded pose (tactgp.robot.repeatability), which it cannot see
+    off = visit_offset(tool)
     touches = {}
     for i, f in enumerate(FINGERS):
         k = start + int(np.argmax(force[i] > o.touch_force))
         normal = signals.tip_rotations[i, :, 2, k]
-        touches[f] = signals.tip_positions[i, :, k] + gr.DOME_RADIUS * normal
+        touches[f] = signals.tip_positions[i, :, k] - off + gr.DOME_RADIUS * normal
     bc = touches["B"][:2] - touches["C"][:2]
     yaw = math.atan2(bc[1], bc[0])
     # B and C sit along the wrist's y, which points along +yaw (wrist_quat_for_yaw):

@@ -74,3 +74,12 @@ class RepeatableTool:
     def __getattr__(self, name: str) -> Any:
         # the inner driver's own methods (set_joints, kinematics, ...)
         return getattr(self.inner, name)
+
+
+def visit_offset(tool: Any) -> np.ndarray:
+    """The current visit's offset of ``tool`` from its commanded pose (m): what the robot's
+    encoders do not see. A position measured by the simulation (a site's ``xpos``) minus
+    it is the position as the robot knows it. Zero for a tool without the wrapper."""
+    if isinstance(tool, RepeatableTool):
+        return tool.offset.copy()
+    return np.zeros(3)

@@ -103,3 +103,26 @@ def test_stiff_press_does_not_rattle_after_a_pushed_contact() -> None:
                                             pad_solimp=None, balance_speed=None),
                                refine=False)
     assert coarse.stiffness < 0.7 * exact.stiffness
+
+
+def test_refine_reports_the_pose_in_the_frame_the_robot_knows() -> None:
+    """With the arm's repeatability (exaggerated to 2 mm RP: offsets of tenths of a
+    millimetre), the touches are where the encoders put the fingertips: the refined
+    centre across the width is the true one less the visit's offset across it, to within
+    the 0.2 mm the refinement resolves (tactgp.robot.repeatability)."""
+    from tactgp.robot.repeatability import visit_offset
+
+    name = "glass_block"
+    shifts = []
+    for seed in (1, 2):
+        robot = TactileRobot(Scene([PlacedObject(name, PLACE, YAW + 0.1)]), seed=seed,
+                             arm_repeatability=0.002)
+        true = robot.true_estimate(name)
+        r = robot.refine(_off(true, 0.004, 0.003, np.radians(3.0)))
+        off = visit_offset(robot.world.tool)
+        c, s = np.cos(true.yaw), np.sin(true.yaw)
+        normal = np.array([-s, c])
+        error = (r.estimate.centre[:2] - true.centre[:2]) @ normal
+        assert error == pytest.approx(-(off[:2] @ normal), abs=2e-4), (error, off)
+        shifts.append(abs(off[:2] @ normal))
+    assert max(shifts) > 3e-4

@@ -7,7 +7,7 @@ import pytest
 
 from tactgp.errors import ConfigError, InvalidInputError
 from tactgp.robot import profile as profile_mod
-from tactgp.robot.repeatability import RP_PER_SIGMA, RepeatableTool
+from tactgp.robot.repeatability import RP_PER_SIGMA, RepeatableTool, visit_offset
 from tactgp.robot.robot import TactileRobot
 from tactgp.robot.scene import PlacedObject, Scene
 
@@ -60,22 +60,29 @@ def test_the_profiles_arm(tmp_path, monkeypatch):
         profile_mod.load_profile("odd")
 
 
-def test_a_probe_follows_its_joint_path_shifted_by_the_visits_offset():
-    """Behind the repeatability wrapper the dynamic probe still drives the arm along its
-    joint path with the servos' feed-forward: at the contact the leading point is on the
-    commanded line shifted by the visit's offset, to within 0.05 mm across it (solved
-    tick by tick through the wrapper, without the feed-forward, it sagged 0.17 mm here
-    under the hand's weight)."""
-    rp = 0.001  # exaggerated, as above
-    robot = TactileRobot(Scene([PlacedObject("glass_block", (0.3, 0.5), 0.0)]), seed=3,
+def _first_probe(rp: float, seed: int):
+    robot = TactileRobot(Scene([PlacedObject("glass_block", (0.3, 0.5), 0.0)]), seed=seed,
                          arm_repeatability=rp)
-    tool = robot.world.tool
-    offsets = []
-    for _ in range(3):
-        sig = robot.probe("X+", np.array([0.5, 0.03]), mode="dynamic")
-        assert sig.contact is not None and sig.finger == "A"
-        off = tool.offset.copy()
-        offsets.append(off)
-        across = (sig.contact - sig.start)[1:] - off[1:]  # y and z: across the X+ line
+    sig = robot.probe("X+", np.array([0.5, 0.03]), mode="dynamic")
+    assert sig.contact is not None and sig.finger == "A"
+    return sig, visit_offset(robot.world.tool)
+
+
+def test_a_probe_lands_off_by_the_visits_offset_and_reports_where_it_commanded():
+    """Behind the repeatability wrapper the dynamic probe drives the arm along its joint
+    path shifted by the visit's offset, with the servos' feed-forward, and reports the
+    contact where its encoders put it (the commanded line): on the line to within 0.05 mm
+    across it (solved tick by tick through the wrapper, without the feed-forward, the
+    leading point sagged 0.17 mm), and along it off the true face by minus the offset (an
+    arm that is 0.4 mm further along meets the face 0.4 mm earlier on its own line). The
+    reference is the same probe without repeatability."""
+    rp = 0.002  # exaggerated: offsets of tenths of a millimetre
+    face = _first_probe(0.0, 3)[0].contact
+    along = []
+    for seed in (3, 5, 6):
+        sig, off = _first_probe(rp, seed)
+        across = (sig.contact - sig.start)[1:]  # y and z: across the X+ line
         assert np.all(np.abs(across) < 5e-5), (across, off)
-    assert len({tuple(np.round(o, 9)) for o in offsets}) == 3  # a new visit each probe
+        assert sig.contact[0] - face[0] == pytest.approx(-off[0], abs=8e-5), off
+        along.append(abs(off[0]))
+    assert max(along) > 3e-4  # the offsets are large beside the tolerance
