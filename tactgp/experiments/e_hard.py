@@ -21,9 +21,9 @@ One command runs the experiment and writes its report::
    ``incremental`` model) and with hyperparameters refitted by marginal likelihood after
    every probe (``exact``), IVR, random, the raster, an even spread (farthest point), the
    two scene-adaptive acquisitions (``boundary_entropy``, ``expected_error``), and
-   ``full_grid``, a diagnostic: every one of the 328 start positions probed (the ceiling
-   of any choice among them). Probes are the robot's geometric probe; budgets the paper's
-   (6 / 4 initial, 60 / 40 chosen).
+   ``full_grid``, a diagnostic: every start position probed (328 on the paper's grid;
+   the ceiling of any choice among them). Probes are the robot's geometric probe;
+   budgets the paper's (6 / 4 initial, 60 / 40 chosen).
 3. **Measures.** After every ``hard.checkpoint_every`` (40; a localisation costs 0.2-0.5 s
    and the machine's two cores are shared) probes: the objects localised
    within 30 mm / 15 degrees (matched one to one, docs/method.md section 1, item 6), whether
@@ -80,7 +80,7 @@ STRATEGIES: dict[str, tuple[tuple[str, ...], str]] = {
     "even_spread": (("acquisition/probe=even_spread",), "even spread"),
     "boundary_entropy": (("acquisition/probe=boundary_entropy",), "boundary entropy (new)"),
     "expected_error": (("acquisition/probe=expected_error",), "expected error (new)"),
-    "full_grid": (("acquisition/probe=raster",), "full grid (all 328, diagnostic)"),
+    "full_grid": (("acquisition/probe=raster",), "full grid (every start, diagnostic)"),
 }
 #: The scene families (tactgp.tasks.scene_families.FAMILIES) in report order.
 FAMILY_NAMES: tuple[str, ...] = ("e1", "close_pairs", "touching")

@@ -149,3 +149,11 @@ def test_stop_grid_recomputes_the_recorded_stop_offline(e_hard, tmp_path: Path) 
     for t in (0.02, 0.5):
         assert float(rows[t]["probes_mean"]) == job["stops"][f"{t:g}"]["n_probes"]
         assert int(rows[t]["localised"]) == int(job["stops"][f"{t:g}"]["localised"])
+
+
+def test_the_report_names_the_full_grids_own_size():
+    from tactgp.experiments.e_hard_report import full_grid_note
+
+    rows = [{"strategy": "full_grid", "n_probes": 410}, {"strategy": "ivr", "n_probes": 220}]
+    assert "all 410 start positions" in full_grid_note(rows)
+    assert full_grid_note(rows[1:]) == ""

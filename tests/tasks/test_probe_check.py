@@ -23,7 +23,10 @@ from tactgp.tasks.probe_check import compare_probe_modes
 # select_discrete's tie tolerance): every dynamic contact lies within 0.42 mm of the swept
 # probe's against the objects where they then were (in situ), and scenes 0 and 1 agree in
 # everything. Scene 2 does not, for two reasons that are not the probe's; the figures are
-# in docs/simulation.md, "The geometric probe on whole explorations".
+# in docs/simulation.md, "The geometric probe on whole explorations". Re-run 2026-12-25 with
+# the probe on its joint path behind the arm's repeatability wrapper and contacts in the
+# robot's own frame (docs/simulation.md, "The probe behind the repeatability wrapper"):
+# the same outcomes, every figure within 0.45 mm of the first run's.
 _DRIFT_ON_A_GRAZING_FACE = pytest.mark.xfail(
     strict=True, reason="scene 2: plastic_box drifts 0.51 mm over the 220 dynamic probes "
     "(pushes far below the 2 mm per-probe limit), and its Y+ probes at x = 0.5 m meet an "
