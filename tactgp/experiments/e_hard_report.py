@@ -253,12 +253,23 @@ def make_report(out: Path, threshold: float) -> dict:
     return summary
 
 
-def rebuild(record: dict):
-    """The :class:`~tactgp.tasks.explore.ExplorationResult` of a stored job (its probes)."""
-    from tactgp.robot.workspace import Workspace
-    from tactgp.tasks.explore import DirectionResult, ExplorationResult
+def job_config(record: dict):
+    """A stored job's configuration: the study's, with the job's own workspace overrides
+    (a finer grid, more probe levels); its candidates and free paths depend on them."""
+    from tactgp.config import compose_config
 
-    ws = Workspace()
+    return compose_config(["+experiment=hard", *(
+        o for o in record["overrides"] if o.startswith("workspace."))])
+
+
+def rebuild(record: dict, ws=None):
+    """The :class:`~tactgp.tasks.explore.ExplorationResult` of a stored job (its probes),
+    on ``ws``, the workspace it explored (default: from its overrides, :func:`job_config`)."""
+    from tactgp.tasks.explore import DirectionResult, ExplorationResult
+    from tactgp.tasks.from_config import make_workspace
+
+    if ws is None:
+        ws = make_workspace(job_config(record))
     parts = []
     for d, r in record["directions"].items():
         parts.append(DirectionResult(
@@ -287,14 +298,19 @@ def stop_grid_table(out: Path, z_lengthscales: Sequence[float],
     from tactgp.tasks.from_config import localisation_settings, make_workspace
 
     cfg = compose_config(["+experiment=hard"])
-    loc, ws, catalogue = localisation_settings(cfg), make_workspace(cfg), load_catalogue()
+    loc, catalogue = localisation_settings(cfg), load_catalogue()
     rows: list[dict] = []
     results = [r for r in load_results(out) if r["strategy"] != "full_grid"]
+    spaces: dict[tuple, object] = {}  # each job's own workspace, composed once per kind
     for zl in z_lengthscales:
         rule = StopRule("boundary_entropy", 0.0, z_lengthscale=float(zl))
         per: dict[tuple, list] = {}
         for rec in results:
-            res = rebuild(rec)
+            key = tuple(o for o in rec["overrides"] if o.startswith("workspace."))
+            if key not in spaces:
+                spaces[key] = make_workspace(job_config(rec))
+            ws = spaces[key]
+            res = rebuild(rec, ws)
             for r in res.directions:
                 C = torch.as_tensor(r.candidates, dtype=torch.float64)
                 r.stop_statistic = [

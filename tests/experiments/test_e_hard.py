@@ -131,11 +131,16 @@ def test_unknown_family_is_a_config_error() -> None:
         close_pairs_scene(load_catalogue(), 0, n_pairs=3)
 
 
-def test_stop_grid_recomputes_the_recorded_stop_offline(e_hard, tmp_path: Path) -> None:
+@pytest.mark.parametrize("workspace", [[], ["workspace.z_levels=[0.015,0.03,0.045,0.06,0.075]"]],
+                         ids=["paper_grid", "five_levels"])
+def test_stop_grid_recomputes_the_recorded_stop_offline(e_hard, tmp_path: Path,
+                                                        workspace: list) -> None:
+    """Also on a workspace of its own (five probe levels: 125 / 80 candidates a plane),
+    which the stored job's overrides name."""
     out = tmp_path / "tuning"
     common = ["hard.split=tuning", "hard.quick=true", "hard.families=[e1]",
               "hard.strategies=[max_variance]", "hard.stop_grid=[0.02,0.5]",
-              "hard.workers=1", f"hard.out_dir={out}", "hard.publish=none"]
+              "hard.workers=1", f"hard.out_dir={out}", "hard.publish=none", *workspace]
     assert e_hard.main([*common, "hard.stage=run"]) == 0
     job = json.loads((out / "jobs" / "e1_s200_max_variance" / "result.json").read_text())
     assert job["split"] == "tuning" and set(job["stops"]) == {"0.02", "0.5"}
