@@ -176,6 +176,19 @@ def _variance_models(train_x, y):
     }
 
 
+def _solve_tolerance(model, train_x) -> float:
+    """Relative tolerance between two float64 routes to k** - k*' (K + sn2 I)^-1 k*: about
+    machine epsilon times the condition number of K + sn2 I, and at least 1e-12. The MLE
+    fit's noise (5e-10 against a signal variance of 3e-3) gives a condition of 2e5: the
+    two routes then differ by 1.2e-12 of the largest variance on an AMD EPYC, beyond a
+    flat 1e-12 (a formula error would differ by the variance itself)."""
+    with torch.no_grad():
+        K = model.forward(train_x).covariance_matrix
+        K = K + model.likelihood.noise.reshape(()) * torch.eye(K.shape[-1], dtype=K.dtype)
+        cond = float(torch.linalg.cond(K))
+    return max(1e-12, float(torch.finfo(torch.float64).eps) * cond)
+
+
 @pytest.mark.parametrize(
     "variant", ["raw", "standardize", "scaled_forward", "exactgpr_mle", "exactgpr_fixed"])
 def test_latent_variance_equals_model_posterior(data, variant):
@@ -188,12 +201,12 @@ def test_latent_variance_equals_model_posterior(data, variant):
         joint = model.posterior(Z).variance.reshape(-1)  # one q-batch: joint posterior
         single = model.posterior(Z.unsqueeze(-2)).variance.reshape(-1)  # b x 1 x d
     assert direct.shape == (Z.shape[0],) and direct.dtype == torch.float64
-    scale = float(joint.max())
-    torch.testing.assert_close(direct, joint, rtol=0, atol=1e-12 * scale)
-    torch.testing.assert_close(direct, single, rtol=0, atol=1e-12 * scale)
+    atol = _solve_tolerance(model, train_x) * float(joint.max())
+    torch.testing.assert_close(direct, joint, rtol=0, atol=atol)
+    torch.testing.assert_close(direct, single, rtol=0, atol=atol)
     acqf = MaxPosteriorVariance(model, cand)
     torch.testing.assert_close(acqf(cand.unsqueeze(-2)), single[: cand.shape[0]], rtol=0,
-                               atol=1e-12 * scale)
+                               atol=atol)
 
 
 def test_latent_variance_of_other_models_is_their_posterior(data):
