@@ -7,6 +7,7 @@ markdown, ``summary.json``), and the tuning tables of the stop rule (``hard.spli
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from collections.abc import Sequence
@@ -253,23 +254,27 @@ def make_report(out: Path, threshold: float) -> dict:
     return summary
 
 
-def job_config(record: dict):
-    """A stored job's configuration: the study's, with the job's own workspace overrides
-    (a finer grid, more probe levels); its candidates and free paths depend on them."""
+@functools.cache
+def _workspace(overrides: tuple[str, ...]):
     from tactgp.config import compose_config
-
-    return compose_config(["+experiment=hard", *(
-        o for o in record["overrides"] if o.startswith("workspace."))])
-
-
-def rebuild(record: dict, ws=None):
-    """The :class:`~tactgp.tasks.explore.ExplorationResult` of a stored job (its probes),
-    on ``ws``, the workspace it explored (default: from its overrides, :func:`job_config`)."""
-    from tactgp.tasks.explore import DirectionResult, ExplorationResult
     from tactgp.tasks.from_config import make_workspace
 
-    if ws is None:
-        ws = make_workspace(job_config(record))
+    return make_workspace(compose_config(["+experiment=hard", *overrides]))
+
+
+def job_workspace(record: dict):
+    """The workspace a stored job explored: the study's, with the job's own workspace
+    overrides (a finer grid, more probe levels), on which its candidates and free paths
+    depend; composed once per set of overrides."""
+    return _workspace(tuple(o for o in record["overrides"] if o.startswith("workspace.")))
+
+
+def rebuild(record: dict):
+    """The :class:`~tactgp.tasks.explore.ExplorationResult` of a stored job (its probes),
+    on the workspace it explored (:func:`job_workspace`)."""
+    from tactgp.tasks.explore import DirectionResult, ExplorationResult
+
+    ws = job_workspace(record)
     parts = []
     for d, r in record["directions"].items():
         parts.append(DirectionResult(
@@ -295,29 +300,24 @@ def stop_grid_table(out: Path, z_lengthscales: Sequence[float],
     from tactgp.robot.objects import load_catalogue
     from tactgp.robot.scene import Scene
     from tactgp.tasks.explore import StopRule, localise_exploration
-    from tactgp.tasks.from_config import localisation_settings, make_workspace
+    from tactgp.tasks.from_config import localisation_settings
 
     cfg = compose_config(["+experiment=hard"])
     loc, catalogue = localisation_settings(cfg), load_catalogue()
     rows: list[dict] = []
     results = [r for r in load_results(out) if r["strategy"] != "full_grid"]
-    spaces: dict[tuple, object] = {}  # each job's own workspace, composed once per kind
     for zl in z_lengthscales:
         rule = StopRule("boundary_entropy", 0.0, z_lengthscale=float(zl))
         per: dict[tuple, list] = {}
         for rec in results:
-            key = tuple(o for o in rec["overrides"] if o.startswith("workspace."))
-            if key not in spaces:
-                spaces[key] = make_workspace(job_config(rec))
-            ws = spaces[key]
-            res = rebuild(rec, ws)
+            res = rebuild(rec)
             for r in res.directions:
                 C = torch.as_tensor(r.candidates, dtype=torch.float64)
                 r.stop_statistic = [
                     rule.statistic(truncated_direction(r, k).observations, C,
                                    r.order[:r.n_initial + k])
                     for k in range(len(r.order) - r.n_initial + 1)]
-            scene = Scene.from_dict(rec["scene"])
+            scene, ws = Scene.from_dict(rec["scene"]), job_workspace(rec)
             for t in thresholds:
                 chosen = stop_points(res, float(t))
                 sc = score(localise_exploration(truncated(res, chosen), scene=scene,

@@ -9,6 +9,7 @@ import pytest
 from tactgp.errors import RobotError
 from tactgp.robot.actions import PressOptions
 from tactgp.robot.refine import RefineOptions
+from tactgp.robot.repeatability import visit_offset
 from tactgp.robot.robot import TactileRobot
 from tactgp.robot.scene import PlacedObject, Scene
 from tactgp.robot.signals import ObjectEstimate
@@ -110,8 +111,6 @@ def test_refine_reports_the_pose_in_the_frame_the_robot_knows() -> None:
     millimetre), the touches are where the encoders put the fingertips: the refined
     centre across the width is the true one less the visit's offset across it, to within
     the 0.2 mm the refinement resolves (tactgp.robot.repeatability)."""
-    from tactgp.robot.repeatability import visit_offset
-
     name = "glass_block"
     shifts = []
     for seed in (1, 2):
