@@ -19,6 +19,7 @@ from sklearn.metrics import adjusted_rand_score
 from tactgp.errors import InvalidInputError
 from tactgp.perception import localisation as loc
 from tactgp.perception.localisation import paper as loc_paper
+from tactgp.perception.localisation import tactile as loc_tactile
 from tactgp.robot.objects import load_catalogue
 from tactgp.robot.signals import ObjectEstimate
 
@@ -795,3 +796,73 @@ def test_recut_shares_out_a_cluster_bridging_two_objects():
     assert set(owners[bridge]) == {0, 1}
     out = loc.recut_clusters(pts, dirs, labels, free)
     assert adjusted_rand_score(owners, out) == pytest.approx(1.0)
+
+
+
+def test_face_distance_beyond_a_face_counts_by_its_weight():
+    # A 200 x 60 mm rectangle at the origin, yaw 0. A contact from Y- (moving -y, so it can
+    # touch the north face, y = +30 mm) at x 140 mm, y 40 mm: 10 mm off the face's line
+    # and 40 mm beyond its east end. Its distance is hypot(10, 40) mm; with the distance
+    # beyond the end weighted 0.25, hypot(10, 10) mm. The east face (x = +100 mm) faces
+    # +x, and a probe moving -y cannot touch it.
+    fit = loc.FaceFit(centre=np.zeros(2), length=0.2, width=0.06, yaw=0.0, axes=np.eye(2),
+                      half=np.array([0.1, 0.03]), residuals=np.zeros(0), faces_seen=4)
+    xy, dirs = np.array([[0.14, 0.04]]), np.array([[0.0, -1.0]])
+    assert loc_tactile._face_distances(xy, dirs, fit)[0] == pytest.approx(math.hypot(.01, .04))
+    assert loc_tactile._face_distances(xy, dirs, fit, 0.25)[0] == pytest.approx(
+        math.hypot(0.01, 0.01))
+    # a contact over the face: the weight does not matter
+    over = np.array([[0.05, 0.037]])
+    for w in (1.0, 0.25):
+        assert loc_tactile._face_distances(over, dirs, fit, w)[0] == pytest.approx(0.007)
+
+#: Contacts of a touching pair, as the hard study's touching tuning seed 214 left them
+#: before the re-cut (max variance, five probe levels): a 180 x 70 mm box (owner 0) and a
+#: 220 x 50 mm bar (owner 1) touching it, 0.2 mm apart. Rows: (cluster, owner, probe
+#: direction, contacts x, y, z in mm). Cluster 0 is most of the box, whose face box ends
+#: 55 mm short of the box's end; cluster 2 a fragment: the box's end and two of the
+#: bar's contacts; cluster 1 the rest of the bar.
+TOUCHING_FRAGMENT = [
+    (0, 0, "X+", [(485.3, 140.0, 15), (506.2, 100.0, 75), (527.1, 60.0, 15), (527.1, 60.0, 75),
+        (506.2, 100.0, 45), (485.3, 140.0, 60), (506.2, 100.0, 15), (527.1, 60.0, 45)]),
+    (0, 0, "X-", [(566.9, 140.0, 15), (546.0, 180.0, 75), (587.7, 100.0, 75), (596.1, 60.0, 15),
+        (596.1, 60.0, 75), (546.0, 180.0, 30), (587.7, 100.0, 45), (566.9, 140.0, 60),
+        (587.7, 100.0, 15), (596.1, 60.0, 45)]),
+    (0, 0, "Y+", [(540.0, 37.1, 15), (540.0, 37.1, 75), (580.0, 54.2, 45), (500.0, 102.7, 45),
+        (580.0, 54.2, 75), (580.0, 54.2, 15), (500.0, 102.7, 15), (500.0, 102.7, 75)]),
+    (2, 0, "X+", [(464.4, 180.0, 75), (494.6, 220.0, 75)]),
+    (2, 0, "Y-", [(460.0, 197.2, 75)]),
+    (2, 1, "Y-", [(460.0, 221.8, 15), (460.0, 221.8, 45)]),
+    (2, 0, "X-", [(525.1, 220.0, 15), (525.1, 220.0, 75), (525.1, 220.0, 45)]),
+    (2, 0, "Y+", [(460.0, 179.3, 75), (460.0, 179.3, 15), (460.0, 179.3, 45)]),
+    (1, 1, "X+", [(264.1, 220.0, 15), (399.3, 180.0, 30), (264.1, 220.0, 45)]),
+    (1, 1, "Y-", [(300.0, 269.3, 15), (420.0, 233.5, 30), (300.0, 268.6, 60)]),
+    (1, 1, "X-", [(355.1, 260.0, 45), (355.1, 260.0, 15)]),
+    (1, 1, "Y+", [(300.0, 216.3, 15), (380.0, 192.6, 15), (260.0, 228.2, 15), (420.0, 180.9, 30),
+        (340.0, 204.5, 45), (260.0, 228.2, 45), (300.0, 217.1, 60), (340.0, 204.5, 15),
+        (380.0, 192.6, 45)]),
+]
+#: The one free probe path that matters there: X+ at y 220 mm, 75 mm up, up to its contact
+#: with the box's end (x 494.6 mm).
+TOUCHING_FRAGMENT_FREE = [[[0.0, 0.220, 0.075], [0.495, 0.220, 0.075]]]
+
+
+def test_recut_shares_out_a_fragment_by_the_boxes_it_would_make(monkeypatch):
+    # The fragment's box-end contacts lie 37-59 mm beyond the short face box of their own
+    # object, and some of them nearer the bar's box than the box's: shared out by those
+    # boxes' nearest faces, the box's contacts go partly to the bar and the move does
+    # not pay. Merged into the box whole, the bar's two contacts slant the box across the
+    # free path. Refitting each taker's box with what it took and sharing out again by
+    # the refitted boxes gives the two objects (cost 19.4 -> 12.4 tol^2).
+    rows = [(c, o, d, p) for c, o, d, ps in TOUCHING_FRAGMENT for p in ps]
+    pts = np.array([p for *_, p in rows]) / 1000.0
+    dirs = np.array([loc.DIRECTION_VECTORS[d] for _, _, d, _ in rows])
+    labels = np.array([c for c, *_ in rows])
+    owners = np.array([o for _, o, *_ in rows])
+    free = np.array(TOUCHING_FRAGMENT_FREE)
+    out = loc.recut_clusters(pts, dirs, labels, free)
+    assert adjusted_rand_score(owners, out) == pytest.approx(1.0)
+    # by the current boxes' faces only, the fragment stays
+    monkeypatch.setattr(loc_tactile, "_SHARE_REFITS", 0)
+    kept = loc.recut_clusters(pts, dirs, labels, free)
+    assert adjusted_rand_score(labels, kept) == pytest.approx(1.0)

@@ -390,8 +390,11 @@ def _split_fragments(points: np.ndarray, dirs: np.ndarray, free: np.ndarray,
     return labels
 
 
-def _face_distances(xy: np.ndarray, dirs: np.ndarray, fit: FaceFit) -> np.ndarray:
-    """`n` each point's distance to the nearest face segment of ``fit`` its probe could touch."""
+def _face_distances(xy: np.ndarray, dirs: np.ndarray, fit: FaceFit,
+                    along_weight: float = 1.0) -> np.ndarray:
+    """`n` each point's distance to the nearest face segment of ``fit`` its probe could touch
+    (with ``along_weight`` < 1, the distance beyond a segment's ends counts that much less:
+    a face seen in part continues beyond its contacts)."""
     local = (xy - fit.centre) @ fit.axes.T
     dl = dirs @ fit.axes.T
     best = np.full(len(xy), np.inf)
@@ -400,7 +403,8 @@ def _face_distances(xy: np.ndarray, dirs: np.ndarray, fit: FaceFit) -> np.ndarra
             visible = sign * dl[:, axis] < -_VISIBLE
             other = 1 - axis
             along = np.clip(local[:, other], -fit.half[other], fit.half[other])
-            dist = np.hypot(local[:, axis] - sign * fit.half[axis], local[:, other] - along)
+            dist = np.hypot(local[:, axis] - sign * fit.half[axis],
+                            along_weight * (local[:, other] - along))
             best = np.where(visible, np.minimum(best, dist), best)
     return best
 
@@ -465,6 +469,12 @@ _MIN_PART = 5
 #: Cuts are tried only between contacts whose projections on the cut's normal are at least
 #: this far apart (m): between two objects there is a gap (no contact lies in it).
 _CUT_GAP = 0.003
+#: The share-out move's refinements (0: each contact to the nearest face of the neighbours'
+#: current boxes only).
+_SHARE_REFITS = 2
+#: The share-out also tries each contact to the face line it lies nearest, the distance
+#: beyond the face's contacts counted this much (1: not tried).
+_ALONG_WEIGHT = 0.25
 #: The re-cut stops after this many moves (each lowers the cost; a guard only).
 _MAX_MOVES = 50
 
@@ -657,6 +667,38 @@ def recut_clusters(
                 and _consistent(points[idx], dirs[idx], free_segments, opts, fit)[0])
         return plausible[key]
 
+    def share_assignments(gi: np.ndarray, others: list[int], groups: dict
+                          ) -> list[np.ndarray]:
+        # each contact to the neighbour whose box has a face nearest it (one it could have
+        # touched); with _SHARE_REFITS also each contact to the neighbour whose contacts
+        # are nearest, and both refined by refitting the takers' boxes with what they took
+        def by_faces(boxes: list[FaceFit], weight: float = 1.0) -> np.ndarray:
+            return np.stack([_face_distances(xy[gi], dirs[gi], b, weight)
+                             for b in boxes]).argmin(0)
+
+        first = by_faces([cost_of(groups[j])[1] for j in others])
+        if not _SHARE_REFITS:
+            return [first]
+        nearest = np.stack([np.sqrt(((xy[gi][:, None, :] - xy[groups[j]][None]) ** 2)
+                                    .sum(-1)).min(axis=1) for j in others]).argmin(0)
+        starts = [first, nearest]
+        if _ALONG_WEIGHT < 1.0:
+            starts.append(by_faces([cost_of(groups[j])[1] for j in others], _ALONG_WEIGHT))
+        out = list(starts)
+        for to in starts:
+            for _ in range(_SHARE_REFITS):
+                boxes = [cost_of(np.sort(np.concatenate([groups[j], gi[to == q]])))[1]
+                         for q, j in enumerate(others)]
+                new = by_faces(boxes)
+                if np.array_equal(new, to):
+                    break
+                to = new
+                out.append(to)
+        unique: dict[bytes, np.ndarray] = {}
+        for to in out:
+            unique.setdefault(to.tobytes(), to)
+        return list(unique.values())
+
     for _ in range(_MAX_MOVES):
         groups = {int(k): np.flatnonzero(labels == k) for k in np.unique(labels) if k >= 0}
         keys = sorted(groups)
@@ -693,20 +735,21 @@ def recut_clusters(
             gi, others = groups[i], near[i]
             if len(others) < 2:  # one neighbour: that is the merge above
                 continue
-            # each contact to the neighbour whose box has a face nearest it (one it could
-            # have touched)
-            to = np.stack([_face_distances(xy[gi], dirs[gi], cost_of(groups[j])[1])
-                           for j in others]).argmin(axis=0)
-            takers = [q for q in range(len(others)) if np.any(to == q)]
-            if len(takers) < 2:
-                continue
-            parts = [np.sort(np.concatenate([groups[others[q]], gi[to == q]]))
-                     for q in takers]
-            now = (cost_of(gi)[0] + sum(cost_of(groups[others[q]])[0] for q in takers)
-                   + price)
-            after = sum(cost_of(p)[0] for p in parts)
-            if after < now and all(is_object(p) for p in parts):
-                moves.append((now - after, parts))
+            best_share = None
+            for to in share_assignments(gi, others, groups):
+                takers = [q for q in range(len(others)) if np.any(to == q)]
+                if len(takers) < 2:
+                    continue
+                parts = [np.sort(np.concatenate([groups[others[q]], gi[to == q]]))
+                         for q in takers]
+                now = (cost_of(gi)[0] + sum(cost_of(groups[others[q]])[0] for q in takers)
+                       + price)
+                after = sum(cost_of(p)[0] for p in parts)
+                if (after < now and (best_share is None or now - after > best_share[0])
+                        and all(is_object(p) for p in parts)):
+                    best_share = (now - after, parts)
+            if best_share is not None:
+                moves.append(best_share)
         if not moves:
             break
         _, parts = max(moves, key=lambda m: m[0])
