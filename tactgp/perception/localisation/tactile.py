@@ -667,6 +667,10 @@ def recut_clusters(
                 and _consistent(points[idx], dirs[idx], free_segments, opts, fit)[0])
         return plausible[key]
 
+    def taken(gi: np.ndarray, gj: np.ndarray, mask: np.ndarray) -> np.ndarray:
+        # neighbour gj with the contacts of gi that ``mask`` gives it
+        return np.sort(np.concatenate([gj, gi[mask]]))
+
     def share_assignments(gi: np.ndarray, others: list[int], groups: dict
                           ) -> list[np.ndarray]:
         # each contact to the neighbour whose box has a face nearest it (one it could have
@@ -676,18 +680,19 @@ def recut_clusters(
             return np.stack([_face_distances(xy[gi], dirs[gi], b, weight)
                              for b in boxes]).argmin(0)
 
-        first = by_faces([cost_of(groups[j])[1] for j in others])
+        current = [cost_of(groups[j])[1] for j in others]
+        first = by_faces(current)
         if not _SHARE_REFITS:
             return [first]
         nearest = np.stack([np.sqrt(((xy[gi][:, None, :] - xy[groups[j]][None]) ** 2)
                                     .sum(-1)).min(axis=1) for j in others]).argmin(0)
         starts = [first, nearest]
         if _ALONG_WEIGHT < 1.0:
-            starts.append(by_faces([cost_of(groups[j])[1] for j in others], _ALONG_WEIGHT))
+            starts.append(by_faces(current, _ALONG_WEIGHT))
         out = list(starts)
         for to in starts:
             for _ in range(_SHARE_REFITS):
-                boxes = [cost_of(np.sort(np.concatenate([groups[j], gi[to == q]])))[1]
+                boxes = [cost_of(taken(gi, groups[j], to == q))[1]
                          for q, j in enumerate(others)]
                 new = by_faces(boxes)
                 if np.array_equal(new, to):
@@ -740,8 +745,7 @@ def recut_clusters(
                 takers = [q for q in range(len(others)) if np.any(to == q)]
                 if len(takers) < 2:
                     continue
-                parts = [np.sort(np.concatenate([groups[others[q]], gi[to == q]]))
-                         for q in takers]
+                parts = [taken(gi, groups[others[q]], to == q) for q in takers]
                 now = (cost_of(gi)[0] + sum(cost_of(groups[others[q]])[0] for q in takers)
                        + price)
                 after = sum(cost_of(p)[0] for p in parts)
